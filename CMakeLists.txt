@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.25)
+project(sprayplan VERSION 0.1.0 DESCRIPTION "Spray gun configuration covers (Kout & Mueller 2009)"
+        LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SPRAYPLAN_WERROR "Treat warnings in sprayplan's own code as errors" ON)
+option(SPRAYPLAN_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SPRAYPLAN_BUILD_BENCH "Build the benchmarks in bench/" ON)
+
+# Every dependency comes from Debian 12's packages (deploy/install-deps.sh).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED)
+find_package(assimp REQUIRED)          # 5.2.5 ships a version file saying 5.2.4: ask for none
+find_package(embree 3 REQUIRED)        # target `embree`, no namespace
+find_package(OpenGL REQUIRED COMPONENTS EGL OpenGL)
+find_package(nanoflann REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+find_path(LBFGSPP_INCLUDE_DIR LBFGSB.h REQUIRED)
+# libmetis-dev ships neither a CMake nor a pkg-config file.
+find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
+find_library(METIS_LIBRARY metis REQUIRED)
+
+# Warnings for the project's own targets only (generated DDS code and system headers stay out).
+add_library(sprayplan_warnings INTERFACE)
+target_compile_options(sprayplan_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                       -Wnon-virtual-dtor -Wno-psabi)
+if(SPRAYPLAN_WERROR)
+  target_compile_options(sprayplan_warnings INTERFACE -Werror)
+endif()
+add_library(sprayplan::warnings ALIAS sprayplan_warnings)
+
+add_subdirectory(core)
+add_subdirectory(idl)
+add_subdirectory(worker)
+add_subdirectory(coordinator)
+
+if(SPRAYPLAN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SPRAYPLAN_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

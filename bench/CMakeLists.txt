@@ -1,0 +1,1 @@
+# Benchmarks: programs that print their figures (phase timings, peak memory, ratios).

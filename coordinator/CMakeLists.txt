@@ -1,0 +1,1 @@
+# The coordinator role and the `sprayplan` command-line front door.

@@ -1,0 +1,14 @@
+# sprayplan::core — the pure computation library. Public dependency: Eigen only; Embree, EGL,
+# assimp and OpenMP stay private behind its headers.
+file(GLOB SPRAYPLAN_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(sprayplan_core ${SPRAYPLAN_CORE_SOURCES})
+add_library(sprayplan::core ALIAS sprayplan_core)
+target_include_directories(sprayplan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(sprayplan_core
+  PUBLIC Eigen3::Eigen
+  PRIVATE sprayplan::warnings OpenMP::OpenMP_CXX assimp::assimp embree OpenGL::EGL OpenGL::OpenGL
+          nanoflann::nanoflann nlohmann_json::nlohmann_json)
+target_include_directories(sprayplan_core SYSTEM PRIVATE ${LBFGSPP_INCLUDE_DIR} ${METIS_INCLUDE_DIR})
+target_link_libraries(sprayplan_core PRIVATE ${METIS_LIBRARY})
+target_compile_definitions(sprayplan_core PUBLIC SPRAYPLAN_VERSION="${PROJECT_VERSION}")
+set_target_properties(sprayplan_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,0 +1,26 @@
+# DDS data types. fastddsgen runs at build time; its output (which carries hashes that change on
+# every regeneration) lives only in the build tree and is never committed.
+set(SPRAYPLAN_IDL_FILES ${CMAKE_CURRENT_SOURCE_DIR}/sprayplan.idl)
+set(SPRAYPLAN_IDL_OUT ${CMAKE_CURRENT_BINARY_DIR}/generated)
+set(SPRAYPLAN_IDL_GENERATED)
+foreach(idl ${SPRAYPLAN_IDL_FILES})
+  get_filename_component(stem ${idl} NAME_WE)
+  set(outs ${SPRAYPLAN_IDL_OUT}/${stem}.cxx ${SPRAYPLAN_IDL_OUT}/${stem}.h
+           ${SPRAYPLAN_IDL_OUT}/${stem}PubSubTypes.cxx ${SPRAYPLAN_IDL_OUT}/${stem}PubSubTypes.h
+           ${SPRAYPLAN_IDL_OUT}/${stem}TypeObject.cxx ${SPRAYPLAN_IDL_OUT}/${stem}TypeObject.h)
+  add_custom_command(
+    OUTPUT ${outs}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${SPRAYPLAN_IDL_OUT}
+    COMMAND ${FASTDDSGEN} -replace -typeobject -d ${SPRAYPLAN_IDL_OUT} ${idl}
+    DEPENDS ${idl}
+    COMMENT "fastddsgen ${stem}.idl"
+    VERBATIM)
+  list(APPEND SPRAYPLAN_IDL_GENERATED ${outs})
+endforeach()
+
+add_library(sprayplan_idl_types STATIC ${SPRAYPLAN_IDL_GENERATED})
+add_library(sprayplan::idl_types ALIAS sprayplan_idl_types)
+# Generated code: included as a system directory so the project's -Werror does not apply to it.
+target_include_directories(sprayplan_idl_types SYSTEM PUBLIC ${SPRAYPLAN_IDL_OUT})
+target_link_libraries(sprayplan_idl_types PUBLIC fastrtps fastcdr)
+set_target_properties(sprayplan_idl_types PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,0 +1,13 @@
+# One GoogleTest binary for the unit tests (one source file per concept, test_<concept>.cpp),
+# registered test by test with CTest. Multi-process tests are added below as their own entries.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+file(GLOB SPRAYPLAN_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(sprayplan_tests ${SPRAYPLAN_UNIT_TESTS})
+target_link_libraries(sprayplan_tests PRIVATE sprayplan::core sprayplan::warnings GTest::gtest_main
+                      OpenMP::OpenMP_CXX)
+target_compile_definitions(sprayplan_tests PRIVATE
+  SPRAYPLAN_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+  SPRAYPLAN_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+gtest_discover_tests(sprayplan_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

@@ -1,0 +1,1 @@
+# The worker role: receives patches over a transport and solves them with sprayplan::core.
