@@ -1,0 +1,68 @@
+#pragma once
+// Gun base points and directions (SPEC §1, paper §4, §6).
+//
+// Guns stand on base points b_j spread evenly (Turk) over the workpiece and, by default, over a
+// virtual strip of width R beyond every boundary edge (the paper's "virtually extend the surface
+// at the boundary"). The strip continues each boundary face in its own plane, outward and
+// perpendicular to the edge, with round joins at convex corners and mitred joins at concave
+// ones; it holds no samples and occludes nothing. A gun looks along -n_j, where n_j is the
+// barycentric interpolation of smoothed vertex vectors (mean of the incident face normals, then
+// `smoothing` rounds of averaging over the adjacent vertices).
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sprayplan/mesh.h"
+#include "sprayplan/sampling.h"
+
+namespace sprayplan {
+
+/// The surface gun base points live on: the workpiece's faces first (same indices), then the
+/// strip's faces. Strip vertices carry the vector of the boundary vertex they grew from.
+struct GunSurface {
+  Mesh mesh;
+  MeshTopology topology;
+  Index workpiece_faces = 0;  // faces [0, workpiece_faces) belong to the workpiece
+  Points vertex_directions;   // #V × 3 unit vectors
+  double strip_width_mm = 0;
+
+  double strip_area_mm2() const;
+};
+
+/// Vertex vectors of SPEC §1: mean of the incident face normals, then `iterations` rounds of
+/// replacing every vector by the renormalised mean of its adjacent vertices' vectors.
+Points smoothed_vertex_directions(const Mesh& mesh, const MeshTopology& topology, int iterations);
+
+/// strip_width_mm = 0 gives the workpiece alone.
+GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topology, double strip_width_mm,
+                             int smoothing_iterations = 5);
+
+struct GunLevel {
+  double spacing_mm = 0;
+  Points base;                      // #N × 3 base points b_j, mm
+  Points direction;                 // #N × 3 unit n_j, surface -> gun
+  std::vector<std::uint8_t> on_strip;  // #N, 1 where b_j lies on the virtual strip
+  TurkSummary turk;
+
+  Index size() const { return static_cast<Index>(base.rows()); }
+};
+
+struct GunLayoutOptions {
+  double finest_spacing_mm = 4.7;  // SPEC §1 default (the paper's B-pillar density)
+  int levels = 3;                  // hierarchy levels; each coarser one has spacing × √2
+  std::uint64_t seed = 1;
+  TurkOptions turk;                // spacing and seed are set per level
+
+  bool validate(std::string* error) const;
+  /// Spacing of level l, l = 0 the coarsest, levels − 1 the finest.
+  double spacing(int level) const;
+};
+
+/// Generates every level independently (its own Turk run and seed), ordered coarsest first.
+std::vector<GunLevel> make_gun_levels(const GunSurface& surface, const GunLayoutOptions& options);
+
+/// n_j for points on the gun surface (barycentric interpolation, renormalised).
+Points interpolate_directions(const GunSurface& surface, const SurfacePoints& points);
+
+}  // namespace sprayplan

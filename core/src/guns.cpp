@@ -1,0 +1,198 @@
+#include "sprayplan/guns.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "sprayplan/random.h"
+
+namespace sprayplan {
+
+double GunSurface::strip_area_mm2() const {
+  const Eigen::VectorXd a = face_areas(mesh);
+  return a.tail(mesh.num_faces() - workpiece_faces).sum();
+}
+
+Points smoothed_vertex_directions(const Mesh& mesh, const MeshTopology& topo, int iterations) {
+  const Points fn = face_normals(mesh);
+  Points n = Points::Zero(mesh.num_vertices(), 3);
+  for (Index f = 0; f < mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) n.row(mesh.faces(f, k)) += fn.row(f);
+  auto normalise = [](Points& p) {
+    for (Index v = 0; v < p.rows(); ++v) {
+      const double len = p.row(v).norm();
+      if (len > 0) p.row(v) /= len;
+    }
+  };
+  normalise(n);
+  Points next(n.rows(), 3);
+  for (int it = 0; it < iterations; ++it) {
+#pragma omp parallel for schedule(static)
+    for (Index v = 0; v < n.rows(); ++v) {
+      Eigen::RowVector3d s = Eigen::RowVector3d::Zero();
+      for (Index k = topo.vertex_offsets[v]; k < topo.vertex_offsets[v + 1]; ++k) s += n.row(topo.vertex_neighbors[k]);
+      // An isolated vertex keeps its vector.
+      next.row(v) = topo.vertex_offsets[v + 1] > topo.vertex_offsets[v] ? s : n.row(v);
+    }
+    normalise(next);
+    std::swap(n, next);
+  }
+  return n;
+}
+
+GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double width, int smoothing) {
+  GunSurface s;
+  s.workpiece_faces = mesh.num_faces();
+  s.strip_width_mm = width;
+  const Points dirs = smoothed_vertex_directions(mesh, topo, smoothing);
+  std::vector<Eigen::Vector3d> verts;
+  std::vector<Eigen::Vector3d> vdirs;
+  std::vector<std::array<Index, 3>> faces;
+  for (Index v = 0; v < mesh.num_vertices(); ++v) {
+    verts.emplace_back(mesh.vertices.row(v));
+    vdirs.emplace_back(dirs.row(v));
+  }
+  for (Index f = 0; f < mesh.num_faces(); ++f) faces.push_back({mesh.faces(f, 0), mesh.faces(f, 1), mesh.faces(f, 2)});
+
+  if (width > 0 && !topo.boundary_edges.empty()) {
+    const Points fn = face_normals(mesh);
+    // Outward in-plane unit vector and face normal of each boundary edge, keyed by start vertex.
+    std::vector<std::pair<Index, size_t>> by_start;
+    for (size_t e = 0; e < topo.boundary_edges.size(); ++e) by_start.emplace_back(topo.boundary_edges[e][0], e);
+    std::sort(by_start.begin(), by_start.end());
+    auto edge_from = [&](Index v, Index to) -> size_t {
+      auto it = std::lower_bound(by_start.begin(), by_start.end(), std::make_pair(v, size_t{0}));
+      for (; it != by_start.end() && it->first == v; ++it)
+        if (topo.boundary_edges[it->second][1] == to) return it->second;
+      return topo.boundary_edges.size();
+    };
+    auto outward = [&](size_t e) {
+      const Eigen::Vector3d a = mesh.vertices.row(topo.boundary_edges[e][0]);
+      const Eigen::Vector3d b = mesh.vertices.row(topo.boundary_edges[e][1]);
+      const Eigen::Vector3d n = fn.row(topo.boundary_edge_faces[e]);
+      return Eigen::Vector3d((b - a).cross(n).normalized());
+    };
+    auto add_vertex = [&](const Eigen::Vector3d& p, Index source) {
+      verts.push_back(p);
+      vdirs.push_back(dirs.row(source));
+      return static_cast<Index>(verts.size() - 1);
+    };
+    for (const std::vector<Index>& loop : topo.boundary_loops) {
+      const size_t m = loop.size();
+      if (m < 2) continue;
+      std::vector<size_t> edges(m);
+      bool ok = true;
+      for (size_t i = 0; i < m; ++i) {
+        edges[i] = edge_from(loop[i], loop[(i + 1) % m]);
+        ok = ok && edges[i] < topo.boundary_edges.size();
+      }
+      if (!ok) continue;  // an open chain (non-manifold vertex): no strip rather than a wrong one
+      // Each boundary vertex gets one outer vertex at distance `width` along an outward
+      // direction o_v. Along straight or gently curved stretches o_v is the edges' own outward
+      // perpendicular, so the strip continues the boundary faces in their plane. At corners the
+      // offset of a polyline folds over itself (inside a concave corner) or leaves a wedge open
+      // (outside a convex one); smoothing o_v along the loop until no quad folds turns the
+      // corner over a few edges instead, which keeps the strip one sheet without gaps.
+      std::vector<Eigen::Vector3d> o(m), nv(m), p(m);
+      for (size_t i = 0; i < m; ++i) {
+        p[i] = mesh.vertices.row(loop[i]);
+        nv[i] = dirs.row(loop[i]);
+        o[i] = (outward(edges[(i + m - 1) % m]) + outward(edges[i])).normalized();
+      }
+      // Folded: a strip triangle that turns its back on the surface, or nearly degenerates
+      // (its smallest corner sine under 0.05).
+      auto bad_triangle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                             const Eigen::Vector3d& n) {
+        const Eigen::Vector3d ab = b - a, ac = c - a, bc = c - b;
+        const double twice_area = ab.cross(ac).dot(n);
+        const double longest2 = std::max({ab.squaredNorm(), ac.squaredNorm(), bc.squaredNorm()});
+        return twice_area <= 0.05 * longest2;
+      };
+      auto folded = [&] {
+        for (size_t i = 0; i < m; ++i) {
+          const size_t j = (i + 1) % m;
+          const Eigen::Vector3d oi = p[i] + width * o[i], oj = p[j] + width * o[j];
+          const Eigen::Vector3d n = (nv[i] + nv[j]).normalized();
+          if (bad_triangle(p[j], p[i], oi, n) || bad_triangle(p[j], oi, oj, n)) return true;
+        }
+        return false;
+      };
+      std::vector<Eigen::Vector3d> next(m);
+      for (int round = 0; round < 4000 && folded(); ++round) {
+        for (size_t i = 0; i < m; ++i) {
+          Eigen::Vector3d q = o[(i + m - 1) % m] + 2 * o[i] + o[(i + 1) % m];
+          q -= q.dot(nv[i]) * nv[i];  // stay in the tangent plane
+          next[i] = q.norm() > 0 ? Eigen::Vector3d(q.normalized()) : o[i];
+        }
+        std::swap(o, next);
+      }
+      std::vector<Index> outer(m);
+      for (size_t i = 0; i < m; ++i) outer[i] = add_vertex(p[i] + width * o[i], loop[i]);
+      for (size_t i = 0; i < m; ++i) {
+        const size_t j = (i + 1) % m;
+        // The quad lies to the right of a -> b, so it runs b -> a to match the face's winding.
+        faces.push_back({loop[j], loop[i], outer[i]});
+        faces.push_back({loop[j], outer[i], outer[j]});
+      }
+    }
+  }
+  s.mesh.vertices.resize(static_cast<Index>(verts.size()), 3);
+  s.vertex_directions.resize(static_cast<Index>(verts.size()), 3);
+  for (size_t v = 0; v < verts.size(); ++v) {
+    s.mesh.vertices.row(static_cast<Index>(v)) = verts[v];
+    s.vertex_directions.row(static_cast<Index>(v)) = vdirs[v];
+  }
+  s.mesh.faces.resize(static_cast<Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f)
+    for (int k = 0; k < 3; ++k) s.mesh.faces(static_cast<Index>(f), k) = faces[f][k];
+  s.topology = build_topology(s.mesh);
+  return s;
+}
+
+bool GunLayoutOptions::validate(std::string* error) const {
+  std::ostringstream why;
+  if (!(finest_spacing_mm > 0) || !std::isfinite(finest_spacing_mm))
+    why << "finest_spacing_mm must be a positive number of mm, got " << finest_spacing_mm;
+  else if (levels < 1 || levels > 8)
+    why << "levels must lie in [1, 8], got " << levels;
+  else if (std::string t; !turk.validate(&t))
+    why << "turk." << t;
+  if (why.str().empty()) return true;
+  if (error) *error = why.str();
+  return false;
+}
+
+double GunLayoutOptions::spacing(int level) const {
+  return finest_spacing_mm * std::pow(std::sqrt(2.0), levels - 1 - level);
+}
+
+Points interpolate_directions(const GunSurface& surface, const SurfacePoints& pts) {
+  Points n(pts.size(), 3);
+  for (Index i = 0; i < pts.size(); ++i) {
+    const Index f = pts.face[i];
+    Eigen::RowVector3d d = Eigen::RowVector3d::Zero();
+    for (int k = 0; k < 3; ++k) d += pts.barycentric(i, k) * surface.vertex_directions.row(surface.mesh.faces(f, k));
+    const double len = d.norm();
+    n.row(i) = len > 0 ? Eigen::RowVector3d(d / len) : Eigen::RowVector3d(pts.normal.row(i));
+  }
+  return n;
+}
+
+std::vector<GunLevel> make_gun_levels(const GunSurface& surface, const GunLayoutOptions& opt) {
+  std::vector<GunLevel> levels(static_cast<size_t>(opt.levels));
+  for (int l = 0; l < opt.levels; ++l) {
+    TurkOptions t = opt.turk;
+    t.spacing_mm = opt.spacing(l);
+    t.seed = derive_seed(opt.seed, 100 + static_cast<std::uint64_t>(l));
+    GunLevel& g = levels[static_cast<size_t>(l)];
+    g.spacing_mm = t.spacing_mm;
+    const SurfacePoints pts = distribute_points(surface.mesh, surface.topology, t, &g.turk);
+    g.base = pts.position;
+    g.direction = interpolate_directions(surface, pts);
+    g.on_strip.resize(static_cast<size_t>(pts.size()));
+    for (Index i = 0; i < pts.size(); ++i) g.on_strip[i] = pts.face[i] >= surface.workpiece_faces ? 1 : 0;
+  }
+  return levels;
+}
+
+}  // namespace sprayplan

@@ -1,0 +1,45 @@
+#pragma once
+// Small meshes built inside the tests, independent of the shape generators under test.
+
+#include <cmath>
+#include <numbers>
+
+#include "sprayplan/mesh.h"
+
+namespace sprayplan::test {
+
+/// A w × h plane in z = 0 centred at the origin, normals +z, cells of about `edge` mm.
+inline Mesh grid_plane(double w, double h, double edge) {
+  const int nx = std::max(1, static_cast<int>(std::lround(w / edge)));
+  const int ny = std::max(1, static_cast<int>(std::lround(h / edge)));
+  Mesh m;
+  m.vertices.resize((nx + 1) * (ny + 1), 3);
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) m.vertices.row(j * (nx + 1) + i) << -w / 2 + w * i / nx, -h / 2 + h * j / ny, 0;
+  m.faces.resize(2 * nx * ny, 3);
+  int f = 0;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const int a = j * (nx + 1) + i, b = a + 1, c = a + nx + 1, d = c + 1;
+      m.faces.row(f++) << a, b, d;
+      m.faces.row(f++) << a, d, c;
+    }
+  return m;
+}
+
+/// An arc of a cylinder of radius r around the y axis, `length` long, `arc_deg` wide, centred on
+/// +z, normals pointing outwards.
+inline Mesh cylinder_arc(double r, double length, double arc_deg, double edge) {
+  const double arc = arc_deg * std::numbers::pi / 180;
+  Mesh m = grid_plane(arc * r, length, edge);
+  for (Index v = 0; v < m.num_vertices(); ++v) {
+    const double phi = m.vertices(v, 0) / r, y = m.vertices(v, 1);
+    m.vertices.row(v) << r * std::sin(phi), y, r * std::cos(phi);
+  }
+  // The grid's +z normal becomes the outward radial direction under this map only if the
+  // winding is reversed: x maps to the +x side while y stays, so (x, y) -> (x, y, outward) keeps
+  // orientation; check: d/dphi = (cos, 0, -sin), d/dy = (0, 1, 0), cross = (sin, 0, cos) outward.
+  return m;
+}
+
+}  // namespace sprayplan::test
