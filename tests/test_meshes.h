@@ -43,3 +43,37 @@ inline Mesh cylinder_arc(double r, double length, double arc_deg, double edge) {
 }
 
 }  // namespace sprayplan::test
+
+namespace sprayplan::test {
+
+/// A U-channel coated on its inside: floor z = 0 for |x| ≤ width/2, walls x = ±width/2 up to
+/// `height`, `length` along y (centred), cells of about `edge` mm. Normals point into the channel.
+inline Mesh u_channel(double width, double height, double length, double edge) {
+  const double total = 2 * height + width;
+  Mesh m = grid_plane(total, length, edge);
+  for (Index v = 0; v < m.num_vertices(); ++v) {
+    const double u = m.vertices(v, 0) + total / 2;  // arc length from the top of the left wall
+    double x, z;
+    if (u <= height) {
+      x = -width / 2, z = height - u;
+    } else if (u <= height + width) {
+      x = -width / 2 + (u - height), z = 0;
+    } else {
+      x = width / 2, z = u - height - width;
+    }
+    m.vertices.row(v) << x, m.vertices(v, 1), z;
+  }
+  // The grid's +z side maps to the channel's outside (d/du × d/dy on the floor is (1,0,0)×(0,1,0)
+  // = +z, outward for the left wall... check the floor: it must face +z, the inside).
+  const Points fn = face_normals(m);
+  for (Index f = 0; f < m.num_faces(); ++f) {
+    const Eigen::Vector3d c = (m.corner(f, 0) + m.corner(f, 1) + m.corner(f, 2)) / 3;
+    if (std::abs(c.z()) < 1e-9 && fn(f, 2) < 0) {
+      flip_orientation(m);
+      break;
+    }
+  }
+  return m;
+}
+
+}  // namespace sprayplan::test
