@@ -1,0 +1,31 @@
+#pragma once
+// The coating a gun set lays down (SPEC §2): A_i = Q · Σ_j f_ij(d_j) · t_j over the visible
+// pairs only.
+
+#include <Eigen/Core>
+
+#include "sprayplan/deposition.h"
+#include "sprayplan/mesh.h"
+#include "sprayplan/visibility.h"
+
+namespace sprayplan {
+
+/// The guns of one set: base points, unit directions (surface -> gun), distances (mm), spray
+/// times (s). Rows/entries index the guns.
+struct GunState {
+  Points base;
+  Points direction;
+  Eigen::VectorXd distance_mm;
+  Eigen::VectorXd time_s;
+
+  Index size() const { return static_cast<Index>(base.rows()); }
+  Points positions() const { return gun_positions(base, direction, distance_mm); }
+};
+
+/// Thickness at each point (mm). `pairs` must come from compute_visibility for these guns (or
+/// any superset of the pairs that the cone and facing tests would keep). Parallel over points,
+/// each summing its own pairs in gun order: deterministic for any thread count.
+Eigen::VectorXd simulate_thickness(const DepositionModel& model, const Points& positions, const Points& normals,
+                                   const GunState& guns, const PairSet& pairs);
+
+}  // namespace sprayplan
