@@ -81,7 +81,8 @@ TEST(Deposition, ObliqueImpactIsReducedByTheEfficiencyTable) {
   for (double tilt : {20.0, 45.0, 70.0, 85.0}) {
     const double m[3] = {std::sin(tilt * kDeg), 0, std::cos(tilt * kDeg)};
     const double zeta = tilt <= 30 ? 1.0 : tilt <= 60 ? 1.0 - 0.4 * (tilt - 30) / 30 : 0.6 * (90 - tilt) / 30;
-    EXPECT_NEAR(model.influence(s, m, g, a), f0 * std::cos(tilt * kDeg) * zeta, 1e-12 * f0) << tilt;
+    // θ_imp comes from a 2e-8 rad acos: ζ moves by ~1e-8 of itself.
+    EXPECT_NEAR(model.influence(s, m, g, a), f0 * std::cos(tilt * kDeg) * zeta, 1e-7 * f0) << tilt;
   }
   // Facing away: nothing lands.
   const double back[3] = {0, 0, -1};

@@ -102,6 +102,7 @@ DepositionModel::DepositionModel(const DepositionOptions& opt)
     : gamma_deg_(opt.opening_angle_deg),
       gamma_rad_(opt.opening_angle_deg * kDeg),
       cos_gamma_(std::cos(opt.opening_angle_deg * kDeg)),
+      cos2_gamma_(cos_gamma_ * cos_gamma_),
       flow_(opt.flow_rate_mm3_per_s) {
   const int k = std::max(256, opt.profile_samples) - 1;
   h_.resize(static_cast<size_t>(k) + 1);

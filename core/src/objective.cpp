@@ -46,6 +46,16 @@ Objective::Objective(const DepositionModel& model, const Points& sp, const Point
   ct_ = opt.ct / gap;
   f_.resize(pairs_.samples.size());
   fp_.resize(pairs_.samples.size());
+  geometry_.resize(pairs_.samples.size());
+#pragma omp parallel for schedule(dynamic, 64)
+  for (Index j = 0; j < n; ++j) {
+    const Eigen::Vector3d b = base_.row(j), nj = dir_.row(j);
+    for (std::int64_t p = pairs_.offsets[j]; p < pairs_.offsets[j + 1]; ++p) {
+      const Index i = pairs_.samples[p];
+      const Eigen::Vector3d u = position_.row(i).transpose() - b, mi = normal_.row(i);
+      geometry_[p] = {u.dot(nj), u.squaredNorm(), u.dot(mi), nj.dot(mi)};
+    }
+  }
 }
 
 void Objective::set_weights(Eigen::VectorXd w) { weight_ = std::move(w); }
@@ -63,13 +73,11 @@ void Objective::compute_influences(const Eigen::VectorXd& d, bool derivative) co
   const Index n = num_guns();
 #pragma omp parallel for schedule(dynamic, 64)
   for (Index j = 0; j < n; ++j) {
-    const double g[3] = {base_(j, 0) + d[j] * dir_(j, 0), base_(j, 1) + d[j] * dir_(j, 1),
-                         base_(j, 2) + d[j] * dir_(j, 2)};
-    const double a[3] = {-dir_(j, 0), -dir_(j, 1), -dir_(j, 2)};
+    const double dj = d[j];
     for (std::int64_t p = pairs_.offsets[j]; p < pairs_.offsets[j + 1]; ++p) {
-      const Index i = pairs_.samples[p];
-      f_[p] = derivative ? model_.influence(position_.row(i).data(), normal_.row(i).data(), g, a, &fp_[p])
-                         : model_.influence(position_.row(i).data(), normal_.row(i).data(), g, a);
+      const PairGeometry& q = geometry_[p];
+      const double rho2 = q.uu - 2 * dj * q.un + dj * dj;
+      f_[p] = model_.influence_from_products(rho2, dj - q.un, q.um - dj * q.nm, q.nm, derivative ? &fp_[p] : nullptr);
     }
   }
   pair_evaluations_ += pairs_.size();
@@ -149,7 +157,7 @@ Objective::Terms Objective::evaluate(const Eigen::VectorXd& d, const Eigen::Vect
                                      Eigen::VectorXd* gt, std::vector<Index>* m_k) const {
   const bool grad = gd && gt;
   compute_influences(d, grad);
-  Eigen::VectorXd a;
+  Eigen::VectorXd& a = last_a_;
   accumulate_thickness(t, a);
   Terms terms;
   terms.ze = data_term(a);

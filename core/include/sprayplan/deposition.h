@@ -9,6 +9,7 @@
 // cone), and ζ at 1° steps from 0° to 90°.
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -77,28 +78,31 @@ class DepositionModel {
 
   double evaluate(const double* s, const double* m, const double* g, const double* a, double* df_dd) const {
     const double rx = s[0] - g[0], ry = s[1] - g[1], rz = s[2] - g[2];
-    const double rho2 = rx * rx + ry * ry + rz * rz;
-    const double rho = std::sqrt(rho2);
-    const double ra = rx * a[0] + ry * a[1] + rz * a[2];
+    return influence_from_products(rx * rx + ry * ry + rz * rz, rx * a[0] + ry * a[1] + rz * a[2],
+                                   rx * m[0] + ry * m[1] + rz * m[2], -(a[0] * m[0] + a[1] * m[1] + a[2] * m[2]), df_dd);
+  }
+
+ public:
+  /// f (and ∂f/∂d) from the pair's dot products: |r|², r·a, r·m and n·m (n = −a). The objective
+  /// keeps u = s − b per pair, so that r = u − d·n gives these without touching the points.
+  double influence_from_products(double rho2, double ra, double rm, double nm, double* df_dd) const {
     if (df_dd) *df_dd = 0;
-    if (!(rho > 0) || ra < cos_gamma_ * rho) return 0;  // outside the cone
-    const double rm = rx * m[0] + ry * m[1] + rz * m[2];
-    const double cos_imp = -rm / rho;
-    if (!(cos_imp > 0)) return 0;  // the back of the surface
-    const double cos_t = std::min(1.0, ra / rho);
-    const double theta = std::acos(cos_t);
-    const double theta_imp = std::acos(std::min(1.0, cos_imp));
+    if (!(rho2 > 0) || ra <= 0 || ra * ra < cos2_gamma_ * rho2) return 0;  // outside the cone
+    if (!(rm < 0)) return 0;                                                 // the back of the surface
+    const double inv_rho = 1.0 / std::sqrt(rho2);
+    const double cos_t = std::min(1.0, ra * inv_rho);
+    const double cos_imp = std::min(1.0, -rm * inv_rho);
+    const double theta = acos01(cos_t);
+    const double theta_imp = acos01(cos_imp);
     double dh_step, dz_step;
     const double h = lerp(h_, theta * inv_h_step_, df_dd ? &dh_step : nullptr);
     const double z = lerp(zeta_, theta_imp * inv_zeta_step_, df_dd ? &dz_step : nullptr);
-    const double inv_rho2 = 1.0 / rho2;
+    const double inv_rho2 = inv_rho * inv_rho;
     const double f = cos_imp * h * z * inv_rho2;
     if (df_dd) {
       // With g = b + d·n and a = −n: dρ/dd = cos θ, d cos θ/dd = sin²θ/ρ, so dθ/dd = −sin θ/ρ;
       // d cos θ_imp/dd = (n·m − cos θ_imp cos θ)/ρ.
-      const double inv_rho = 1.0 / rho;
       const double sin_t = std::sqrt(std::max(0.0, 1 - cos_t * cos_t));
-      const double nm = -(a[0] * m[0] + a[1] * m[1] + a[2] * m[2]);
       const double dcos_imp = (nm - cos_imp * cos_t) * inv_rho;
       const double sin_imp = std::sqrt(std::max(0.0, 1 - cos_imp * cos_imp));
       const double dtheta = -sin_t * inv_rho;
@@ -111,7 +115,20 @@ class DepositionModel {
     return f;
   }
 
-  double gamma_deg_, gamma_rad_, cos_gamma_, flow_;
+  /// acos on [0, 1] to 2e-8 rad (Abramowitz & Stegun 4.4.46): a third of the cost of std::acos,
+  /// which was a third of the whole descent. The tables are interpolated in θ, so this error
+  /// moves H by ~1e-7 of itself; report.json says so.
+  static double acos01(double x) {
+    x = std::clamp(x, 0.0, 1.0);
+    const double p = 1.5707963050 +
+                     x * (-0.2145988016 +
+                          x * (0.0889789874 +
+                               x * (-0.0501743046 + x * (0.0308918810 + x * (-0.0170881256 + x * (0.0066700901 + x * -0.0012624911))))));
+    return std::sqrt(1 - x) * p;
+  }
+
+ private:
+  double gamma_deg_, gamma_rad_, cos_gamma_, cos2_gamma_, flow_;
   std::vector<double> h_;     // K values over [0, γ]
   std::vector<double> zeta_;  // 91 values over [0°, 90°]
   double inv_h_step_, inv_zeta_step_;

@@ -75,6 +75,8 @@ class Objective {
   double d_mean() const { return d_mean_; }
   double t_mean() const { return t_mean_; }
   const Eigen::VectorXd& target() const { return target_; }
+  /// A_i at the most recent evaluation (for progress reports).
+  const Eigen::VectorXd& last_thickness() const { return last_a_; }
   /// Influence evaluations f_ij so far (the work measure of the paper's Fig. 3).
   std::int64_t pair_evaluations() const { return pair_evaluations_; }
 
@@ -94,7 +96,15 @@ class Objective {
   std::vector<double> c_d0_;      // Σ_k w_jk (b_k − b_j)·n_j
   std::vector<double> w_dnormal_; // w_jk (n_k·n_j)
   double s_mean_ = 1, d_mean_ = 1, t_mean_ = 1, cd_ = 0, ct_ = 0;
+  // Per pair, with u = s_i − b_j: u·n_j, u·u, u·m_i, n_j·m_i. Then r = u − d·n_j gives
+  // |r|² = u·u − 2d u·n + d², r·a = d − u·n, r·m = u·m − d n·m: each evaluation is a few
+  // flops per pair on contiguous memory, with no gather of sample points.
+  struct PairGeometry {
+    double un, uu, um, nm;
+  };
+  std::vector<PairGeometry> geometry_;
   mutable std::vector<double> f_, fp_;
+  mutable Eigen::VectorXd last_a_;
   mutable std::int64_t pair_evaluations_ = 0;
 };
 

@@ -1,0 +1,56 @@
+#include "plan_options.h"
+
+#include <omp.h>
+
+#include "sprayplan/error.h"
+
+namespace sprayplan::cli {
+
+void add_model_options(CLI::App& app, PlanArguments& a) {
+  PlanOptions& p = a.plan;
+  app.add_option("--target", p.target_mm, "target thickness (mm) where the mesh has no per-vertex target_mm")->capture_default_str();
+  app.add_option("--sample-spacing", p.sample_spacing_mm, "sample spacing (mm): one sample per spacing²")->capture_default_str();
+  app.add_option("--distance-min", p.distance_min_mm, "smallest gun distance (mm)")->capture_default_str();
+  app.add_option("--distance-max", p.distance_max_mm, "largest gun distance (mm)")->capture_default_str();
+  app.add_option("--opening-angle", p.deposition.opening_angle_deg, "spray cone half-angle γ (degrees)")->capture_default_str();
+  app.add_option("--flow-rate", p.deposition.flow_rate_mm3_per_s, "volume flow rate Q (mm³/s)")->capture_default_str();
+  app.add_option("--profile-csv", p.deposition.profile_csv, "spray profile table theta_deg,h (renormalised)");
+  app.add_option("--efficiency-csv", p.deposition.efficiency_csv, "deposition efficiency table impact_deg,zeta");
+  app.add_option("--visibility", p.visibility, "visibility backend: embree (CPU ray casting) or egl (off-screen rendering)")
+      ->capture_default_str();
+  app.add_option("--seed", p.seed, "random seed of the point distributions")->capture_default_str();
+  app.add_flag("--flip", p.flip, "coat the side the face normals point away from");
+  app.add_option("--unit-scale", p.unit_scale, "factor from the file's units to mm")->capture_default_str();
+  app.add_option("--dense-factor", p.dense_factor,
+                 "the independent evaluation set is this many times denser in spacing (0: none)")->capture_default_str();
+  app.add_option("--turk-iterations", p.turk_iterations, "repulsion rounds of Turk's point distribution")->capture_default_str();
+  app.add_option("--threads", a.threads, "OpenMP threads (0: all cores)")->capture_default_str();
+  app.add_flag("-q,--quiet", a.quiet, "no progress display");
+}
+
+void add_solver_options(CLI::App& app, PlanArguments& a) {
+  PlanOptions& p = a.plan;
+  app.add_option("--gun-spacing", p.gun_spacing_mm, "gun spacing of the finest level (mm)")->capture_default_str();
+  app.add_option("--levels", p.levels, "hierarchy levels (spacing × √2 per coarser level)")->capture_default_str();
+  app.add_option("--cd", p.cd, "distance smoothness weight c_d (C_d = c_d / gap_mean)")->capture_default_str();
+  app.add_option("--ct", p.ct, "time smoothness weight c_t (C_t = c_t / gap_mean)")->capture_default_str();
+  app.add_option("--solver", a.solver, "lbfgsb (quasi-Newton with bounds), descent (the paper's), none (initial cover)")
+      ->capture_default_str();
+  app.add_option("--max-iterations", p.max_iterations, "iteration limit per solve")->capture_default_str();
+  app.add_option("--wls-rounds", p.wls_rounds, "weighted least squares rounds on the finest level")->capture_default_str();
+  app.add_option("--extend-boundary", p.extend_boundary_mm,
+                 "width (mm) of the virtual strip beyond the boundary that carries guns; 0: none; default: the "
+                 "footprint radius");
+}
+
+void finalise(PlanArguments& a) {
+  const auto kind = parse_solver(a.solver);
+  if (!kind) throw usage_error("--solver must be lbfgsb, descent or none, got '" + a.solver + "'");
+  a.plan.solver = *kind;
+  if (a.threads < 0) throw usage_error("--threads must be >= 0, got " + std::to_string(a.threads));
+  if (a.threads > 0) omp_set_num_threads(a.threads);
+  std::string why;
+  if (!a.plan.validate(&why)) throw usage_error(why);
+}
+
+}  // namespace sprayplan::cli

@@ -1,0 +1,25 @@
+#pragma once
+// The plan options of SPEC §7 on a CLI11 (sub)command, bound to a PlanOptions.
+
+#include <CLI/CLI.hpp>
+#include <string>
+
+#include "sprayplan/planner.h"
+
+namespace sprayplan::cli {
+
+struct PlanArguments {
+  PlanOptions plan;
+  std::string solver = "lbfgsb";
+  int threads = 0;  // 0: OpenMP's default (all cores)
+  bool quiet = false;
+};
+
+/// Deposition, distance and sampling options (shared by plan and evaluate).
+void add_model_options(CLI::App& app, PlanArguments& args);
+/// Everything `plan` takes beyond the model options.
+void add_solver_options(CLI::App& app, PlanArguments& args);
+/// Resolves the solver name; throws Error(kUsage) naming the bad option.
+void finalise(PlanArguments& args);
+
+}  // namespace sprayplan::cli

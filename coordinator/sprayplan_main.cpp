@@ -1,0 +1,153 @@
+// `sprayplan`: the command-line front door (SPEC §7).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "json_config.h"
+#include "plan_options.h"
+#include "progress.h"
+#include "sprayplan/error.h"
+#include "sprayplan/mesh_io.h"
+#include "sprayplan/outputs.h"
+#include "sprayplan/shapes.h"
+
+namespace sprayplan::cli {
+namespace {
+
+std::string joined(int argc, char** argv) {
+  std::string s;
+  for (int i = 0; i < argc; ++i) s += (i ? " " : "") + std::string(argv[i]);
+  return s;
+}
+
+Mesh load_workpiece(const std::string& path, const PlanOptions& o, MeshLoadReport& report, bool quiet) {
+  MeshLoadOptions lo;
+  lo.unit_scale = o.unit_scale;
+  lo.flip = o.flip;
+  Mesh mesh = load_mesh(path, lo, &report);
+  if (!quiet)
+    for (const std::string& w : report.warnings) std::fprintf(stderr, "sprayplan: warning: %s\n", w.c_str());
+  return mesh;
+}
+
+void print_summary(const std::string& dir, const PlanResult& r) {
+  std::printf("sprayplan: wrote %s/{guns.csv,samples.csv,report.json,coating.ply}: %d guns, %d samples; interior mean "
+              "%.3f %%, max %.3f %%",
+              dir.c_str(), r.guns.size(), r.samples.points.size(), 100 * r.samples.inner.mean_abs_rel_error,
+              100 * r.samples.inner.max_abs_rel_error);
+  if (r.dense.points.size() > 0)
+    std::printf("; dense mean %.3f %%, max %.3f %%", 100 * r.dense.all.mean_abs_rel_error,
+                100 * r.dense.all.max_abs_rel_error);
+  double total = 0;
+  for (const auto& t : r.timings_s) total += t.second;
+  std::printf("; %.2f s\n", total);
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"sprayplan: spray gun configuration covers (Kout & Müller 2009)", "sprayplan"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("sprayplan ") + SPRAYPLAN_VERSION);
+  app.config_formatter(std::make_shared<JsonConfig>());
+  app.allow_config_extras(CLI::config_extras_mode::error);
+
+  std::string workpiece, out_dir, guns_csv, shape, out_file;
+
+  PlanArguments plan_args;
+  CLI::App* plan = app.add_subcommand("plan", "compute a gun configuration cover for a workpiece");
+  plan->add_option("workpiece", workpiece, "mesh file (STL, OBJ, PLY, OFF, glTF)")->required();
+  plan->add_option("-o,--output", out_dir, "output folder")->required();
+  add_model_options(*plan, plan_args);
+  add_solver_options(*plan, plan_args);
+  plan->set_config("--config", "", "JSON file of options (keys are the long option names)");
+
+  PlanArguments eval_args;
+  CLI::App* eval = app.add_subcommand("evaluate", "simulate a given gun set on a workpiece");
+  eval->add_option("workpiece", workpiece, "mesh file")->required();
+  eval->add_option("--guns", guns_csv, "gun table (guns.csv format)")->required();
+  eval->add_option("-o,--output", out_dir, "output folder")->required();
+  add_model_options(*eval, eval_args);
+  eval->set_config("--config", "", "JSON file of options (keys are the long option names)");
+
+  ShapeOptions shape_opt;
+  CLI::App* gen = app.add_subcommand("generate", "write one of the procedural workpieces");
+  gen->add_option("shape", shape, "plane, cylinder, sphere, saddle, interior-cylinder, interior-sphere, hill, bpillar")
+      ->required();
+  gen->add_option("-o,--output", out_file, "output mesh file (.ply keeps the hill's target_mm; .stl, .obj)")->required();
+  gen->add_option("--edge-length", shape_opt.edge_length_mm, "triangle edge length of the basic shapes (mm)")->capture_default_str();
+  gen->add_option("--triangles", shape_opt.bpillar_triangles, "approximate triangle count of the bpillar")->capture_default_str();
+  gen->add_option("--target", shape_opt.target_mm, "T of the hill target (mm)")->capture_default_str();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "sprayplan: %s (see sprayplan --help)\n", e.what());
+    return static_cast<int>(ErrorKind::kUsage);
+  }
+
+  if (gen->parsed()) {
+    const auto s = parse_shape(shape);
+    if (!s) throw usage_error("unknown shape '" + shape + "'");
+    std::string why;
+    if (!shape_opt.validate(&why)) throw usage_error(why);
+    const Mesh mesh = generate_shape(*s, shape_opt);
+    const std::string ext = std::filesystem::path(out_file).extension().string();
+    if (ext == ".ply") write_ply(out_file, mesh);
+    else if (ext == ".stl") write_stl(out_file, mesh);
+    else if (ext == ".obj") write_obj(out_file, mesh);
+    else throw usage_error("output '" + out_file + "': the extension must be .ply, .stl or .obj");
+    if (ext != ".ply" && mesh.has_target())
+      std::fprintf(stderr, "sprayplan: warning: only .ply keeps the per-vertex target_mm of '%s'\n", shape.c_str());
+    std::printf("sprayplan: wrote %s: %s, %d triangles, %.0f mm²\n", out_file.c_str(), shape.c_str(), mesh.num_faces(),
+                surface_area(mesh));
+    return 0;
+  }
+
+  const bool is_plan = plan->parsed();
+  PlanArguments& args = is_plan ? plan_args : eval_args;
+  finalise(args);
+  Progress progress(!args.quiet && stderr_is_terminal());
+  RunInfo info;
+  info.command = is_plan ? "plan" : "evaluate";
+  info.workpiece = workpiece;
+  info.command_line = joined(argc, argv);
+  Mesh mesh = load_workpiece(workpiece, args.plan, info.load, args.quiet);
+  const ProgressFn report = [&](const ProgressEvent& e) { progress(e); };
+  PlanResult result;
+  if (is_plan) {
+    result = sprayplan::plan(std::move(mesh), args.plan, report);
+  } else {
+    std::vector<std::uint8_t> strip;
+    GunState guns = read_guns_csv(guns_csv, &strip);
+    info.guns_input = guns_csv;
+    result = sprayplan::evaluate(std::move(mesh), std::move(guns), std::move(strip), args.plan, report);
+  }
+  progress.done();
+  write_outputs(out_dir, result, info);
+  print_summary(out_dir, result);
+  return 0;
+}
+
+}  // namespace
+}  // namespace sprayplan::cli
+
+int main(int argc, char** argv) {
+  try {
+    return sprayplan::cli::run(argc, argv);
+  } catch (const sprayplan::Error& e) {
+    std::fprintf(stderr, "sprayplan: %s\n", e.what());
+    return e.exit_status();
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "sprayplan: out of memory\n");
+    return static_cast<int>(sprayplan::ErrorKind::kEnvironment);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "sprayplan: internal error: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,102 @@
+#pragma once
+// The hierarchical solve of SPEC §4 (paper §5.4) with iterated weighted least squares (§5.2).
+//
+// Levels are generated independently (guns.h), coarsest first. The coarsest level starts at the
+// paper's initialisation: d = (d_min + d_max)/2 and the one common time t* that minimises Z_e.
+// Each finer level takes d and t from the previous one by Shepard interpolation over the k = 6
+// nearest coarse base points (d as a distance), t scaled by c = N_coarse/N_fine; then c is
+// corrected as one global factor (closed form: Z is quadratic in it), then per gun by descent
+// on the time block with 0 < c_i ≤ 1 (t_i at most its interpolated time), then the level is
+// solved. Visibility is recomputed at each level's starting distances. On the finest level, the
+// weighted least squares rounds follow: w_i ← w_i·|S_i − A_i|, clamped to [0.1, 10] × the mean,
+// renormalised to mean 1, solved again warm-started; the round with the smallest maximum error
+// over the interior samples is kept.
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "sprayplan/coating.h"
+#include "sprayplan/guns.h"
+#include "sprayplan/objective.h"
+#include "sprayplan/solver.h"
+#include "sprayplan/visibility.h"
+
+namespace sprayplan {
+
+struct HierarchyOptions {
+  double distance_min_mm = 32.5;
+  double distance_max_mm = 65;
+  ObjectiveOptions objective;
+  SolverOptions solver;
+  int wls_rounds = 5;             // weighted rounds after the plain solve, at most
+  double wls_weight_min = 0.1;    // clamp, × the mean weight
+  double wls_weight_max = 10;
+  int correction_iterations = 50; // per-gun time correction after a transfer
+
+  bool validate(std::string* error) const;
+};
+
+struct ProgressEvent {
+  std::string phase;  // "level", "correction", "wls"
+  int level = 0;      // 0 = coarsest
+  int levels = 0;
+  int round = 0;      // WLS round (0 = plain least squares)
+  int iteration = 0;
+  double objective = 0;
+  double max_abs_rel_error = 0;  // over all samples, at the current iterate
+};
+using ProgressFn = std::function<void(const ProgressEvent&)>;
+
+struct LevelReport {
+  int level = 0;
+  double spacing_mm = 0;
+  Index guns = 0;
+  std::int64_t pairs = 0;
+  VisibilitySummary visibility;
+  double transfer_scale = 1;      // N_coarse/N_fine (1 on the coarsest level)
+  double global_correction = 1;   // c*/c: the closed-form correction of the transferred times
+  double initial_time_s = 0;      // t* on the coarsest level
+  SolverSummary correction;       // per-gun correction (finer levels)
+  SolverSummary solve;
+  double seconds = 0;
+};
+
+struct WlsRound {
+  int round = 0;
+  SolverSummary solve;
+  double interior_mean_abs_rel_error = 0;
+  double interior_max_abs_rel_error = 0;
+};
+
+struct HierarchyResult {
+  GunState guns;  // the finest level, final values
+  std::vector<LevelReport> levels;
+  std::vector<WlsRound> wls;  // round 0 is the plain solve of the finest level
+  int kept_round = 0;
+  Eigen::VectorXd weights;    // of the kept round
+  std::int64_t pair_evaluations = 0;
+};
+
+/// Visibility of the samples from guns at the given distances.
+using VisibilityFn =
+    std::function<PairSet(const Points& base, const Points& direction, const Eigen::VectorXd& distance, VisibilitySummary*)>;
+
+struct SampleData {
+  const Points& position;
+  const Points& normal;
+  const Eigen::VectorXd& target_mm;
+  const std::vector<std::uint8_t>& interior;  // chooses the WLS round; all samples when none is interior
+  const Eigen::VectorXd* background_mm = nullptr;
+};
+
+/// With options.solver.kind == kNone, only the finest level is set up (the initial cover).
+HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& samples,
+                                const std::vector<GunLevel>& levels, const VisibilityFn& visibility,
+                                const HierarchyOptions& options, const ProgressFn& progress = {});
+
+/// Shepard transfer of d and t from one level's guns to another's base points (k nearest).
+void transfer_level(const Points& from_base, const Eigen::VectorXd& from_d, const Eigen::VectorXd& from_t,
+                    const Points& to_base, Eigen::VectorXd& to_d, Eigen::VectorXd& to_t, int k = 6);
+
+}  // namespace sprayplan

@@ -1,0 +1,37 @@
+#pragma once
+// The output contract of SPEC §6: guns.csv, samples.csv, report.json, coating.ply, written so
+// that anyone with the mesh, guns.csv and report.json can recompute every thickness: positions,
+// distances and times with 17 significant digits, and the deposition tables exactly as used.
+
+#include <string>
+#include <vector>
+
+#include "sprayplan/coating.h"
+#include "sprayplan/mesh_io.h"
+#include "sprayplan/planner.h"
+
+namespace sprayplan {
+
+/// What the run was: for report.json.
+struct RunInfo {
+  std::string command;        // "plan" or "evaluate"
+  std::string workpiece;      // the input path
+  std::string command_line;   // as typed
+  MeshLoadReport load;
+  std::string guns_input;     // evaluate: the gun file
+};
+
+/// Writes the four files into `dir` (created if missing). Error(kEnvironment) when it cannot.
+void write_outputs(const std::string& dir, const PlanResult& result, const RunInfo& info);
+
+/// The gun table of SPEC §6 (columns found by name; id and gun_x/y/z optional, gun_x/y/z
+/// checked against base + distance·dir; `on_strip` optional). Directions are renormalised.
+/// Error(kInput) naming the file and line for anything unreadable or inconsistent.
+GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_strip = nullptr);
+
+void write_guns_csv(const std::string& path, const GunState& guns, const std::vector<std::uint8_t>& on_strip);
+
+/// Red for too thick, blue for too thin, white on target; |e| ≥ scale saturates.
+VertexColors error_colors(const Eigen::VectorXd& rel_error, double scale);
+
+}  // namespace sprayplan

@@ -1,0 +1,95 @@
+#pragma once
+// The whole job on one machine: samples, gun levels, visibility, the solve, the final
+// statistics (SPEC §4–§6). `sprayplan plan` and `sprayplan evaluate` call these; the
+// distributed coordinator reuses the same steps per patch.
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "sprayplan/coating.h"
+#include "sprayplan/deposition.h"
+#include "sprayplan/guns.h"
+#include "sprayplan/hierarchy.h"
+#include "sprayplan/mesh.h"
+#include "sprayplan/sampling.h"
+#include "sprayplan/solver.h"
+#include "sprayplan/statistics.h"
+#include "sprayplan/visibility.h"
+
+namespace sprayplan {
+
+struct PlanOptions {
+  double target_mm = 1.0;            // used where the mesh has no per-vertex target_mm
+  double sample_spacing_mm = 4.2;    // SPEC §1 defaults: the paper's B-pillar densities
+  double gun_spacing_mm = 4.7;       // finest level
+  int levels = 3;                    // coarsest spacing 4.7·2 = 9.4 mm ≤ R
+  double distance_min_mm = 32.5;
+  double distance_max_mm = 65;
+  DepositionOptions deposition;
+  double cd = 5;
+  double ct = 5;
+  SolverKind solver = SolverKind::kLbfgsb;
+  int max_iterations = 500;
+  int wls_rounds = 5;
+  std::string visibility = "embree";  // "embree" or "egl"
+  double extend_boundary_mm = -1;     // strip width; < 0: the footprint radius R; 0: off
+  std::uint64_t seed = 1;
+  int turk_iterations = 40;
+  /// The independent evaluation set has spacing sample_spacing_mm / dense_factor (about
+  /// dense_factor² times the samples); 0 skips it.
+  double dense_factor = 2.0;
+  // Recorded in the report; applied when the mesh is loaded.
+  bool flip = false;
+  double unit_scale = 1.0;
+
+  bool validate(std::string* error) const;
+  /// R = ((d_min + d_max)/2)·tan γ (SPEC §5).
+  double footprint_radius_mm() const;
+  double strip_width_mm() const { return extend_boundary_mm < 0 ? footprint_radius_mm() : extend_boundary_mm; }
+  HierarchyOptions hierarchy() const;
+};
+
+/// A point set with the coating evaluated on it.
+struct EvaluatedPoints {
+  SurfacePoints points;
+  Eigen::VectorXd target_mm, thickness_mm, rel_error, boundary_distance_mm;
+  std::vector<std::uint8_t> interior;
+  ErrorStats all, inner;
+  std::int64_t pairs = 0;
+};
+
+struct PlanResult {
+  Mesh mesh;
+  MeshTopology topology;
+  PlanOptions options;
+  std::shared_ptr<const DepositionModel> model;
+  std::string visibility_backend, visibility_description;
+  EvaluatedPoints samples, dense;
+  Eigen::VectorXd vertex_thickness_mm, vertex_target_mm, vertex_rel_error;
+  GunState guns;                    // the finest level, final
+  std::vector<std::uint8_t> on_strip;
+  std::vector<Index> level_sizes;   // guns per level, coarsest first
+  HierarchyResult hierarchy;
+  double strip_width_mm = 0, strip_area_mm2 = 0, surface_area_mm2 = 0;
+  double total_spray_time_s = 0;
+  double deposited_volume_mm3 = 0;  // ∫ A dA over the workpiece (from the densest point set)
+  double transfer_efficiency = 0;   // deposited / (Q·Σt)
+  std::vector<std::pair<std::string, double>> timings_s;  // in phase order
+  std::vector<std::string> warnings;
+};
+
+/// Phase notices ("sampling", "guns", …) reach `progress` with iteration 0.
+PlanResult plan(Mesh mesh, const PlanOptions& options, const ProgressFn& progress = {});
+
+/// Simulates a given gun set on the workpiece (`sprayplan evaluate`).
+PlanResult evaluate(Mesh mesh, GunState guns, std::vector<std::uint8_t> on_strip, const PlanOptions& options,
+                    const ProgressFn& progress = {});
+
+/// "embree", "egl" or "brute-force"; Error(kUsage) for another name, Error(kEnvironment) when
+/// the backend cannot start here.
+std::unique_ptr<OcclusionBackend> make_occlusion_backend(const std::string& name, const Mesh& occluders);
+
+}  // namespace sprayplan

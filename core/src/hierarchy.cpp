@@ -1,0 +1,175 @@
+#include "sprayplan/hierarchy.h"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "sprayplan/neighbours.h"
+#include "sprayplan/statistics.h"
+
+namespace sprayplan {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+double max_rel_error(const Eigen::VectorXd& a, const Eigen::VectorXd& s) {
+  return ((a - s).array() / s.array()).abs().maxCoeff();
+}
+}  // namespace
+
+bool HierarchyOptions::validate(std::string* error) const {
+  std::ostringstream why;
+  std::string inner;
+  if (!(distance_min_mm > 0) || !std::isfinite(distance_min_mm))
+    why << "distance_min_mm must be a positive number of mm, got " << distance_min_mm;
+  else if (!(distance_max_mm >= distance_min_mm) || !std::isfinite(distance_max_mm))
+    why << "distance_max_mm must be >= distance_min_mm (" << distance_min_mm << "), got " << distance_max_mm;
+  else if (!objective.validate(&inner))
+    why << "objective." << inner;
+  else if (!solver.validate(&inner))
+    why << "solver." << inner;
+  else if (wls_rounds < 0 || wls_rounds > 20)
+    why << "wls_rounds must lie in [0, 20], got " << wls_rounds;
+  else if (!(wls_weight_min > 0 && wls_weight_min <= 1 && wls_weight_max >= 1))
+    why << "wls weight clamp must satisfy 0 < min <= 1 <= max, got [" << wls_weight_min << ", " << wls_weight_max << "]";
+  else if (correction_iterations < 0)
+    why << "correction_iterations must be >= 0, got " << correction_iterations;
+  if (why.str().empty()) return true;
+  if (error) *error = why.str();
+  return false;
+}
+
+void transfer_level(const Points& from_base, const Eigen::VectorXd& from_d, const Eigen::VectorXd& from_t,
+                    const Points& to_base, Eigen::VectorXd& to_d, Eigen::VectorXd& to_t, int k) {
+  const Neighbourhood nb = nearest_of(from_base, to_base, k);
+  const Index n = static_cast<Index>(to_base.rows());
+  to_d.setZero(n);
+  to_t.setZero(n);
+  for (Index j = 0; j < n; ++j)
+    for (int q = 0; q < k; ++q) {
+      const size_t r = static_cast<size_t>(j) * k + q;
+      if (nb.index[r] < 0) continue;
+      to_d[j] += nb.weight[r] * from_d[nb.index[r]];
+      to_t[j] += nb.weight[r] * from_t[nb.index[r]];
+    }
+}
+
+HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& samples,
+                                const std::vector<GunLevel>& levels, const VisibilityFn& visibility,
+                                const HierarchyOptions& opt, const ProgressFn& progress) {
+  HierarchyResult result;
+  const int nlev = static_cast<int>(levels.size());
+  const bool solving = opt.solver.kind != SolverKind::kNone;
+  const int first = solving ? 0 : nlev - 1;
+  const double d_mid = 0.5 * (opt.distance_min_mm + opt.distance_max_mm);
+  Bounds bounds{opt.distance_min_mm, opt.distance_max_mm, {}};
+  Eigen::VectorXd d, t, prev_d, prev_t;
+  const Points* prev_base = nullptr;
+  const Eigen::VectorXd& S = samples.target_mm;
+  std::vector<std::uint8_t> interior = samples.interior;
+  if (std::find(interior.begin(), interior.end(), 1) == interior.end()) interior.assign(interior.size(), 1);
+
+  for (int l = first; l < nlev; ++l) {
+    const auto t0 = Clock::now();
+    const GunLevel& level = levels[static_cast<size_t>(l)];
+    const Index n = level.size();
+    LevelReport rep;
+    rep.level = l;
+    rep.spacing_mm = level.spacing_mm;
+    rep.guns = n;
+    Eigen::VectorXd t_interp;
+    if (!prev_base) {
+      d = Eigen::VectorXd::Constant(n, d_mid);
+    } else {
+      transfer_level(*prev_base, prev_d, prev_t, level.base, d, t_interp);
+      rep.transfer_scale = static_cast<double>(prev_base->rows()) / std::max<Index>(n, 1);
+    }
+    const PairSet pairs = visibility(level.base, level.direction, d, &rep.visibility);
+    rep.pairs = pairs.size();
+    Objective obj(model, samples.position, samples.normal, S, level.base, level.direction, pairs, opt.objective);
+    if (samples.background_mm) obj.set_background(*samples.background_mm);
+
+    auto report = [&](const std::string& phase, int round, const IterationRecord& r) {
+      if (progress) progress({phase, l, nlev, round, r.iteration, r.terms.z, max_rel_error(obj.last_thickness(), S)});
+      return true;
+    };
+    if (!prev_base) {
+      rep.initial_time_s = obj.best_common_time(d);
+      t = Eigen::VectorXd::Constant(n, rep.initial_time_s);
+    } else {
+      t = rep.transfer_scale * t_interp;
+      obj.hold_means(d, t);
+      const double c = obj.best_time_scale(d, t);
+      rep.global_correction = c;
+      t *= c;
+      if (solving && opt.correction_iterations > 0) {
+        SolverOptions corr = opt.solver;
+        corr.move_distance = false;
+        corr.max_iterations = opt.correction_iterations;
+        corr.callback = [&](const IterationRecord& r) { return report("correction", 0, r); };
+        Bounds cb = bounds;
+        cb.t_max = t_interp;  // c_i ≤ 1
+        rep.correction = minimise(obj, d, t, cb, corr);
+      }
+    }
+    if (solving) {
+      SolverOptions so = opt.solver;
+      so.callback = [&](const IterationRecord& r) { return report("level", 0, r); };
+      rep.solve = minimise(obj, d, t, bounds, so);
+    } else {
+      obj.hold_means(d, t);
+      rep.solve = minimise(obj, d, t, bounds, opt.solver);
+    }
+
+    if (l == nlev - 1) {
+      // Weighted least squares rounds on the finest level.
+      Eigen::VectorXd a = obj.thickness(d, t);
+      auto interior_errors = [&](WlsRound& w) {
+        const ErrorStats st = error_stats(relative_errors(a, S), interior);
+        w.interior_mean_abs_rel_error = st.mean_abs_rel_error;
+        w.interior_max_abs_rel_error = st.max_abs_rel_error;
+      };
+      WlsRound r0;
+      r0.solve = rep.solve;
+      interior_errors(r0);
+      result.wls.push_back(r0);
+      Eigen::VectorXd best_d = d, best_t = t, w = Eigen::VectorXd::Ones(S.size()), best_w = w;
+      double best_max = r0.interior_max_abs_rel_error;
+      for (int round = 1; solving && round <= opt.wls_rounds; ++round) {
+        Eigen::VectorXd raw = (w.array() * (S - a).array().abs()).matrix();
+        const double mean = raw.mean();
+        if (!(mean > 0)) break;  // already exact
+        raw = raw.cwiseMax(opt.wls_weight_min * mean).cwiseMin(opt.wls_weight_max * mean);
+        w = raw / raw.mean();
+        obj.set_weights(w);
+        SolverOptions so = opt.solver;
+        so.callback = [&](const IterationRecord& r) { return report("wls", round, r); };
+        WlsRound wr;
+        wr.round = round;
+        wr.solve = minimise(obj, d, t, bounds, so);
+        a = obj.thickness(d, t);
+        interior_errors(wr);
+        result.wls.push_back(wr);
+        if (wr.interior_max_abs_rel_error < best_max) {
+          best_max = wr.interior_max_abs_rel_error;
+          best_d = d, best_t = t, best_w = w;
+          result.kept_round = round;
+        }
+      }
+      d = best_d, t = best_t;
+      result.weights = best_w;
+    }
+    result.pair_evaluations += obj.pair_evaluations();
+    rep.seconds = since(t0);
+    result.levels.push_back(rep);
+    prev_base = &level.base;
+    prev_d = d;
+    prev_t = t;
+  }
+  const GunLevel& finest = levels.back();
+  result.guns = GunState{finest.base, finest.direction, d, t};
+  return result;
+}
+
+}  // namespace sprayplan

@@ -1,0 +1,325 @@
+#include "sprayplan/outputs.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "sprayplan/error.h"
+
+namespace sprayplan {
+
+namespace {
+
+using json = nlohmann::ordered_json;
+
+std::FILE* open_for_writing(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw environment_error("cannot write '" + path + "': " + std::strerror(errno));
+  return f;
+}
+
+void close_checked(std::FILE* f, const std::string& path) {
+  const bool bad = std::ferror(f) != 0;
+  if (std::fclose(f) != 0 || bad) throw environment_error("cannot write '" + path + "': write failed (disk full?)");
+}
+
+json stats_json(const ErrorStats& s) {
+  return {{"mean_abs_rel_error", s.mean_abs_rel_error},
+          {"max_abs_rel_error", s.max_abs_rel_error},
+          {"p95_abs_rel_error", s.p95_abs_rel_error},
+          {"count", s.count}};
+}
+
+json terms_json(const Objective::Terms& t) { return {{"z", t.z}, {"ze", t.ze}, {"zd", t.zd}, {"zt", t.zt}}; }
+
+json summary_json(const SolverSummary& s) {
+  return {{"solver", s.solver},
+          {"termination", std::string(termination_name(s.termination))},
+          {"iterations", s.iterations},
+          {"evaluations", s.evaluations},
+          {"initial", terms_json(s.initial)},
+          {"final", terms_json(s.final)},
+          {"seconds", s.seconds}};
+}
+
+void write_samples_csv(const std::string& path, const EvaluatedPoints& e) {
+  std::FILE* f = open_for_writing(path);
+  std::fprintf(f, "id,x,y,z,nx,ny,nz,target_mm,thickness_mm,rel_error,interior,boundary_distance_mm\n");
+  for (Index i = 0; i < e.points.size(); ++i) {
+    const auto& p = e.points.position;
+    const auto& n = e.points.normal;
+    const double bd = e.boundary_distance_mm[i];
+    std::fprintf(f, "%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,", i, p(i, 0), p(i, 1), p(i, 2),
+                 n(i, 0), n(i, 1), n(i, 2), e.target_mm[i], e.thickness_mm[i], e.rel_error[i], e.interior[i]);
+    if (std::isfinite(bd)) std::fprintf(f, "%.17g\n", bd);
+    else std::fprintf(f, "\n");  // farther than the 4 R the distance is computed to
+  }
+  close_checked(f, path);
+}
+
+json parameters_json(const PlanOptions& o) {
+  return {{"target_mm", o.target_mm},
+          {"sample_spacing_mm", o.sample_spacing_mm},
+          {"gun_spacing_mm", o.gun_spacing_mm},
+          {"levels", o.levels},
+          {"distance_min_mm", o.distance_min_mm},
+          {"distance_max_mm", o.distance_max_mm},
+          {"opening_angle_deg", o.deposition.opening_angle_deg},
+          {"flow_rate_mm3_per_s", o.deposition.flow_rate_mm3_per_s},
+          {"profile_samples", o.deposition.profile_samples},
+          {"profile_csv", o.deposition.profile_csv},
+          {"efficiency_csv", o.deposition.efficiency_csv},
+          {"cd", o.cd},
+          {"ct", o.ct},
+          {"solver", std::string(solver_name(o.solver))},
+          {"max_iterations", o.max_iterations},
+          {"wls_rounds", o.wls_rounds},
+          {"visibility", o.visibility},
+          {"extend_boundary_mm", o.strip_width_mm()},
+          {"seed", o.seed},
+          {"turk_iterations", o.turk_iterations},
+          {"dense_factor", o.dense_factor},
+          {"flip", o.flip},
+          {"unit_scale", o.unit_scale}};
+}
+
+}  // namespace
+
+VertexColors error_colors(const Eigen::VectorXd& e, double scale) {
+  VertexColors c(e.size(), 3);
+  for (Index i = 0; i < e.size(); ++i) {
+    const double x = std::clamp(e[i] / scale, -1.0, 1.0);
+    const auto fade = static_cast<std::uint8_t>(std::lround(255 * (1 - std::abs(x))));
+    if (x >= 0) c.row(i) << 255, fade, fade;
+    else c.row(i) << fade, fade, 255;
+  }
+  return c;
+}
+
+void write_guns_csv(const std::string& path, const GunState& g, const std::vector<std::uint8_t>& on_strip) {
+  std::FILE* f = open_for_writing(path);
+  std::fprintf(f, "id,base_x,base_y,base_z,dir_x,dir_y,dir_z,distance_mm,time_s,gun_x,gun_y,gun_z,on_strip\n");
+  const Points pos = g.positions();
+  for (Index j = 0; j < g.size(); ++j) {
+    std::fprintf(f, "%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d\n", j, g.base(j, 0),
+                 g.base(j, 1), g.base(j, 2), g.direction(j, 0), g.direction(j, 1), g.direction(j, 2),
+                 g.distance_mm[j], g.time_s[j], pos(j, 0), pos(j, 1), pos(j, 2),
+                 static_cast<size_t>(j) < on_strip.size() ? on_strip[j] : 0);
+  }
+  close_checked(f, path);
+}
+
+GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_strip) {
+  std::ifstream in(path);
+  if (!in) throw input_error("cannot read gun table '" + path + "': no such readable file");
+  std::string line;
+  if (!std::getline(in, line)) throw input_error("cannot read gun table '" + path + "': file is empty");
+  auto split = [](std::string s) {
+    if (!s.empty() && s.back() == '\r') s.pop_back();
+    std::vector<std::string> out;
+    std::stringstream ss(s);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) {
+      const size_t a = cell.find_first_not_of(" \t"), b = cell.find_last_not_of(" \t");
+      out.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
+    }
+    return out;
+  };
+  const std::vector<std::string> header = split(line);
+  std::map<std::string, size_t> col;
+  for (size_t k = 0; k < header.size(); ++k) col[header[k]] = k;
+  const char* required[] = {"base_x", "base_y", "base_z", "dir_x", "dir_y", "dir_z", "distance_mm", "time_s"};
+  for (const char* r : required)
+    if (!col.count(r))
+      throw input_error("gun table '" + path + "' line 1: missing column '" + r +
+                        "' (the header must name base_x,base_y,base_z,dir_x,dir_y,dir_z,distance_mm,time_s)");
+  const bool has_gun = col.count("gun_x") && col.count("gun_y") && col.count("gun_z");
+  std::vector<std::array<double, 8>> rows;
+  std::vector<std::array<double, 3>> guns_xyz;
+  std::vector<std::uint8_t> strip;
+  int number = 1;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::vector<std::string> cells = split(line);
+    auto where = [&] { return "gun table '" + path + "' line " + std::to_string(number); };
+    auto number_at = [&](const std::string& name) {
+      const size_t k = col.at(name);
+      if (k >= cells.size()) throw input_error(where() + ": too few columns (no " + name + ")");
+      char* end = nullptr;
+      const double v = std::strtod(cells[k].c_str(), &end);
+      if (cells[k].empty() || *end != '\0') throw input_error(where() + ": " + name + " is not a number: '" + cells[k] + "'");
+      if (!std::isfinite(v)) throw input_error(where() + ": " + name + " is not finite");
+      return v;
+    };
+    std::array<double, 8> r{};
+    for (int k = 0; k < 8; ++k) r[k] = number_at(required[k]);
+    const double len = std::sqrt(r[3] * r[3] + r[4] * r[4] + r[5] * r[5]);
+    if (!(len > 1e-9)) throw input_error(where() + ": the direction (dir_x, dir_y, dir_z) is zero");
+    for (int k = 3; k < 6; ++k) r[k] /= len;
+    if (r[6] < 0) throw input_error(where() + ": distance_mm must be >= 0, got " + cells[col.at("distance_mm")]);
+    if (r[7] < 0) throw input_error(where() + ": time_s must be >= 0, got " + cells[col.at("time_s")]);
+    if (has_gun) {
+      const std::array<double, 3> g{number_at("gun_x"), number_at("gun_y"), number_at("gun_z")};
+      const double scale = 1e-6 * (1 + std::abs(r[0]) + std::abs(r[1]) + std::abs(r[2]) + r[6]);
+      for (int c = 0; c < 3; ++c)
+        if (std::abs(g[c] - (r[c] + r[6] * r[3 + c])) > scale)
+          throw input_error(where() + ": gun_x/y/z disagree with base + distance_mm·dir");
+    }
+    strip.push_back(col.count("on_strip") && col.at("on_strip") < cells.size() && cells[col.at("on_strip")] == "1");
+    rows.push_back(r);
+  }
+  if (rows.empty()) throw input_error("gun table '" + path + "': no guns (only a header)");
+  GunState g;
+  const Index n = static_cast<Index>(rows.size());
+  g.base.resize(n, 3);
+  g.direction.resize(n, 3);
+  g.distance_mm.resize(n);
+  g.time_s.resize(n);
+  for (Index j = 0; j < n; ++j) {
+    for (int c = 0; c < 3; ++c) g.base(j, c) = rows[j][c], g.direction(j, c) = rows[j][3 + c];
+    g.distance_mm[j] = rows[j][6];
+    g.time_s[j] = rows[j][7];
+  }
+  if (on_strip) *on_strip = strip;
+  return g;
+}
+
+void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& info) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw environment_error("cannot create output folder '" + dir + "': " + ec.message());
+  write_guns_csv(dir + "/guns.csv", r.guns, r.on_strip);
+  write_samples_csv(dir + "/samples.csv", r.samples);
+
+  // coating.ply: the colour scale follows the errors (99th percentile of |e| at the vertices),
+  // so that a good cover does not come out all white.
+  std::vector<double> abs_e(static_cast<size_t>(r.vertex_rel_error.size()));
+  for (Index i = 0; i < r.vertex_rel_error.size(); ++i) abs_e[i] = std::abs(r.vertex_rel_error[i]);
+  double scale = 0.01;
+  if (!abs_e.empty()) {
+    const size_t k = std::min(abs_e.size() - 1, static_cast<size_t>(0.99 * static_cast<double>(abs_e.size())));
+    std::nth_element(abs_e.begin(), abs_e.begin() + static_cast<std::ptrdiff_t>(k), abs_e.end());
+    scale = std::clamp(abs_e[k], 1e-3, 0.5);
+  }
+  const VertexColors colors = error_colors(r.vertex_rel_error, scale);
+  PlyWriteOptions po;
+  po.colors = &colors;
+  write_ply(dir + "/coating.ply", r.mesh,
+            {{"thickness_mm", &r.vertex_thickness_mm}, {"target_mm", &r.vertex_target_mm}, {"rel_error", &r.vertex_rel_error}},
+            po);
+
+  json rep;
+  rep["sprayplan_version"] = SPRAYPLAN_VERSION;
+  rep["command"] = info.command;
+  rep["command_line"] = info.command_line;
+  rep["units"] = "mm";
+  rep["workpiece"] = {{"path", info.workpiece},
+                      {"format", info.load.format},
+                      {"triangles", r.mesh.num_faces()},
+                      {"vertices", r.mesh.num_vertices()},
+                      {"area_mm2", r.surface_area_mm2},
+                      {"boundary_loops", r.topology.boundary_loops.size()},
+                      {"boundary_edges", r.topology.boundary_edges.size()},
+                      {"non_manifold_edges", r.topology.non_manifold_edges},
+                      {"welded_vertices", info.load.welded_vertices},
+                      {"dropped_degenerate_triangles", info.load.dropped_degenerate},
+                      {"per_vertex_target", r.mesh.has_target()},
+                      {"warnings", info.load.warnings}};
+  if (!info.guns_input.empty()) rep["guns_input"] = info.guns_input;
+  const DepositionModel& m = *r.model;
+  rep["deposition"] = {
+      {"opening_angle_deg", m.opening_angle_deg()},
+      {"flow_rate_mm3_per_s", m.flow_rate()},
+      {"model",
+       "A_i = Q * sum_j f_ij * t_j; f_ij = v_ij * cos(theta_imp) * H(theta) * zeta(theta_imp) / |r|^2, r = s_i - g_j, "
+       "g_j = b_j + d_j * n_j, theta = angle(r, -n_j), cos(theta_imp) = -(r . m_i)/|r|, m_i the normal of the face "
+       "holding s_i; f = 0 when theta > opening angle or cos(theta_imp) <= 0; H and zeta by linear interpolation in "
+       "degrees of the tables below"},
+      {"profile", {{"theta_deg", m.profile_theta_deg()}, {"h_per_sr", m.profile_h_per_sr()}}},
+      {"efficiency", {{"impact_deg", m.efficiency_impact_deg()}, {"zeta", m.efficiency_zeta()}}},
+      {"profile_integral", m.profile_integral()}};
+  rep["visibility"] = {{"backend", r.visibility_backend},
+                       {"description", r.visibility_description},
+                       {"hit_tolerance_mm", VisibilityOptions{}.hit_tolerance_mm},
+                       {"rule",
+                        "v_ij = 1 when theta <= opening angle, cos(theta_imp) > 0 and the segment from g_j to s_i "
+                        "crosses no workpiece triangle (hits within hit_tolerance_mm of s_i ignored); no length "
+                        "limit; guns at their final distances; the boundary strip occludes nothing"}};
+  json stats = {{"all", stats_json(r.samples.all)}, {"interior", stats_json(r.samples.inner)},
+                {"interior_definition_mm", r.options.footprint_radius_mm()}};
+  if (r.dense.points.size() > 0)
+    stats["dense"] = {{"all", stats_json(r.dense.all)},
+                      {"interior", stats_json(r.dense.inner)},
+                      {"spacing_mm", r.options.sample_spacing_mm / r.options.dense_factor}};
+  rep["stats"] = stats;
+  rep["counts"] = {{"samples", r.samples.points.size()},
+                   {"guns", r.guns.size()},
+                   {"triangles", r.mesh.num_faces()},
+                   {"dense_samples", r.dense.points.size()},
+                   {"visible_pairs", r.samples.pairs},
+                   {"guns_per_level", r.level_sizes},
+                   {"guns_on_strip", std::count(r.on_strip.begin(), r.on_strip.end(), 1)}};
+  rep["totals"] = {{"spray_time_s", r.total_spray_time_s},
+                   {"sprayed_volume_mm3", m.flow_rate() * r.total_spray_time_s},
+                   {"deposited_volume_mm3", r.deposited_volume_mm3},
+                   {"transfer_efficiency", r.transfer_efficiency},
+                   {"strip_width_mm", r.strip_width_mm},
+                   {"strip_area_mm2", r.strip_area_mm2}};
+  if (r.guns.size() > 0)
+    rep["guns"] = {{"distance_mm", {{"min", r.guns.distance_mm.minCoeff()},
+                                    {"mean", r.guns.distance_mm.mean()},
+                                    {"max", r.guns.distance_mm.maxCoeff()}}},
+                   {"time_s", {{"min", r.guns.time_s.minCoeff()}, {"mean", r.guns.time_s.mean()}, {"max", r.guns.time_s.maxCoeff()}}}};
+  json timings = json::object();
+  double total = 0;
+  for (const auto& [name, s] : r.timings_s) {
+    timings[name] = s;
+    total += s;
+  }
+  timings["total"] = total;
+  rep["timings_s"] = timings;
+
+  json history = json::array(), levels = json::array(), wls = json::array();
+  for (const LevelReport& l : r.hierarchy.levels) {
+    levels.push_back({{"level", l.level},
+                      {"spacing_mm", l.spacing_mm},
+                      {"guns", l.guns},
+                      {"pairs", l.pairs},
+                      {"candidates", l.visibility.candidates},
+                      {"transfer_scale", l.transfer_scale},
+                      {"global_correction", l.global_correction},
+                      {"initial_time_s", l.initial_time_s},
+                      {"correction", summary_json(l.correction)},
+                      {"solve", summary_json(l.solve)},
+                      {"seconds", l.seconds}});
+    history.push_back({{"level", l.level}, {"phase", "solve"}, {"z", l.solve.history}});
+  }
+  for (const WlsRound& w : r.hierarchy.wls) {
+    wls.push_back({{"round", w.round},
+                   {"solve", summary_json(w.solve)},
+                   {"interior_mean_abs_rel_error", w.interior_mean_abs_rel_error},
+                   {"interior_max_abs_rel_error", w.interior_max_abs_rel_error}});
+    if (w.round > 0) history.push_back({{"level", r.hierarchy.levels.back().level}, {"phase", "wls"}, {"round", w.round}, {"z", w.solve.history}});
+  }
+  rep["objective_history"] = history;
+  rep["solver"] = {{"levels", levels}, {"wls_rounds", wls}, {"kept_wls_round", r.hierarchy.kept_round},
+                   {"pair_evaluations", r.hierarchy.pair_evaluations}};
+  rep["parameters"] = parameters_json(r.options);
+  rep["coating_ply"] = {{"color_scale_abs_rel_error", scale}, {"red", "thicker than target"}, {"blue", "thinner than target"}};
+  rep["warnings"] = r.warnings;
+
+  const std::string path = dir + "/report.json";
+  std::FILE* f = open_for_writing(path);
+  const std::string text = rep.dump(2);
+  std::fwrite(text.data(), 1, text.size(), f);
+  std::fputc('\n', f);
+  close_checked(f, path);
+}
+
+}  // namespace sprayplan

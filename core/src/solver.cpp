@@ -1,0 +1,268 @@
+#include "sprayplan/solver.h"
+
+#include <LBFGSB.h>
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+namespace sprayplan {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+void project(Eigen::VectorXd& d, Eigen::VectorXd& t, const Bounds& b) {
+  d = d.cwiseMax(b.d_min).cwiseMin(b.d_max);
+  t = t.cwiseMax(0.0);
+  if (b.t_max.size() == t.size()) t = t.cwiseMin(b.t_max);
+}
+
+bool stalled(const std::vector<double>& h, int window, double rel) {
+  if (static_cast<int>(h.size()) <= window) return false;
+  const double old = h[h.size() - 1 - static_cast<size_t>(window)], now = h.back();
+  return old <= 0 || (old - now) <= rel * old;
+}
+
+SolverSummary descent(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, const Bounds& bounds,
+                      const SolverOptions& opt) {
+  const auto t0 = Clock::now();
+  SolverSummary s;
+  s.solver = "descent";
+  const Index n = obj.num_guns();
+  const double m = static_cast<double>(obj.num_samples());
+  Eigen::VectorXd gd, gt, vd(n), vt(n), d1, t1, gd1, gt1;
+  std::vector<Index> mk, mk1;
+  Objective::Terms z = obj.evaluate(d, t, &gd, &gt, &mk);
+  ++s.evaluations;
+  s.initial = z;
+  s.history.push_back(z.z);
+  double alpha = 1.0;
+  s.termination = Termination::kMaxIterations;
+  for (int it = 1; it <= opt.max_iterations; ++it) {
+    // Per-gun scaling M/M_k. A gun that reaches no sample has only smoothness terms; it takes
+    // the mean M_k of the others, so its step is neither blown up nor frozen.
+    double mk_sum = 0;
+    Index mk_count = 0;
+    for (Index j = 0; j < n; ++j)
+      if (mk[j] > 0) mk_sum += mk[j], ++mk_count;
+    const double mk_mean = mk_count ? mk_sum / mk_count : 1.0;
+    for (Index j = 0; j < n; ++j) {
+      const double scale = m / (mk[j] > 0 ? mk[j] : mk_mean);
+      vd[j] = opt.move_distance ? scale * gd[j] : 0.0;
+      vt[j] = opt.move_time ? scale * gt[j] : 0.0;
+    }
+    const double nd = vd.squaredNorm(), nt = vt.squaredNorm();
+    if (nd == 0 && nt == 0) {
+      s.termination = Termination::kConverged;
+      break;
+    }
+    bool accepted = false;
+    while (alpha >= opt.min_step) {
+      d1 = d;
+      t1 = t;
+      if (nd > 0) d1 -= (alpha * z.z / nd) * vd;
+      if (nt > 0) t1 -= (alpha * z.z / nt) * vt;
+      project(d1, t1, bounds);
+      const Objective::Terms z1 = obj.evaluate(d1, t1, &gd1, &gt1, &mk1);
+      ++s.evaluations;
+      if (z1.z < z.z) {
+        d.swap(d1);
+        t.swap(t1);
+        gd.swap(gd1);
+        gt.swap(gt1);
+        mk.swap(mk1);
+        z = z1;
+        accepted = true;
+        break;
+      }
+      alpha *= 0.5;
+    }
+    if (!accepted) {
+      s.termination = Termination::kStepTooSmall;
+      break;
+    }
+    s.iterations = it;
+    s.history.push_back(z.z);
+    if (opt.callback && !opt.callback({it, z, alpha, since(t0)})) {
+      s.termination = Termination::kCancelled;
+      break;
+    }
+    if (stalled(s.history, opt.window, opt.relative_decrease)) {
+      s.termination = Termination::kStalled;
+      break;
+    }
+  }
+  s.final = z;
+  s.seconds = since(t0);
+  return s;
+}
+
+SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, const Bounds& bounds,
+                     const SolverOptions& opt) {
+  const auto t0 = Clock::now();
+  SolverSummary s;
+  s.solver = "lbfgsb";
+  const Index n = obj.num_guns();
+  // Distances (~50 mm) and times (~0.4 s) differ by orders of magnitude: scale both to ~1.
+  const double sd = obj.d_mean(), st = obj.t_mean();
+  const Index nd = opt.move_distance ? n : 0, nt = opt.move_time ? n : 0;
+  Eigen::VectorXd x(nd + nt), lb(nd + nt), ub(nd + nt);
+  for (Index j = 0; j < nd; ++j) {
+    x[j] = d[j] / sd;
+    lb[j] = bounds.d_min / sd;
+    ub[j] = bounds.d_max / sd;
+  }
+  for (Index j = 0; j < nt; ++j) {
+    x[nd + j] = t[j] / st;
+    lb[nd + j] = 0;
+    ub[nd + j] = bounds.t_max.size() == n ? bounds.t_max[j] / st : std::numeric_limits<double>::infinity();
+  }
+  x = x.cwiseMax(lb).cwiseMin(ub);
+  Eigen::VectorXd dd = d, tt = t, gd, gt, best_x = x, last_g = Eigen::VectorXd::Zero(x.size());
+  double best = std::numeric_limits<double>::infinity();
+  Objective::Terms best_terms;
+  bool cancelled = false;
+  auto unpack = [&](const Eigen::VectorXd& y) {
+    for (Index j = 0; j < nd; ++j) dd[j] = y[j] * sd;
+    for (Index j = 0; j < nt; ++j) tt[j] = y[nd + j] * st;
+  };
+  // LBFGSpp's decrease test compares |f_{k−past} − f_k| with δ·max(1, |f|): absolute for a Z of
+  // order 1e-5. Scaling Z so that it starts at 1e6 makes the test relative down to Z0·1e-6.
+  double scale = 1.0;
+  auto f = [&](const Eigen::VectorXd& y, Eigen::VectorXd& g) {
+    unpack(y);
+    const Objective::Terms z = obj.evaluate(dd, tt, &gd, &gt);
+    ++s.evaluations;
+    if (s.evaluations == 1) {
+      s.initial = z;
+      scale = z.z > 0 ? 1e6 / z.z : 1.0;
+    }
+    g.resize(y.size());
+    for (Index j = 0; j < nd; ++j) g[j] = scale * gd[j] * sd;
+    for (Index j = 0; j < nt; ++j) g[nd + j] = scale * gt[j] * st;
+    last_g = g;
+    if (z.z < best) {
+      best = z.z;
+      best_terms = z;
+      best_x = y;
+      s.history.push_back(z.z);
+      ++s.iterations;
+      if (opt.callback && !opt.callback({s.iterations, z, 0.0, since(t0)})) {
+        cancelled = true;
+        g.setZero();  // makes the solver stop at once: a zero projected gradient
+      }
+    }
+    return scale * z.z;
+  };
+  if (x.size() == 0) {
+    s.termination = Termination::kNothingToDo;
+    s.initial = s.final = obj.evaluate(d, t);
+    return s;
+  }
+  LBFGSpp::LBFGSBParam<double> param;
+  param.m = opt.lbfgs_memory;
+  param.epsilon = 1e-300;  // the gradient test is relative only
+  param.epsilon_rel = 1e-8;
+  param.past = opt.window;
+  param.delta = opt.relative_decrease;
+  param.max_iterations = opt.max_iterations;
+  param.max_linesearch = 40;
+  LBFGSpp::LBFGSBSolver<double> solver(param);
+  double fx = 0;
+  int iterations = 0;
+  try {
+    iterations = solver.minimize(f, x, fx, lb, ub);
+    // LBFGSpp stops on a small projected gradient or on the `past`/`delta` decrease test and
+    // does not say which: tell them apart by the last gradient.
+    double pg = 0;
+    for (Index i = 0; i < x.size(); ++i) {
+      const double gi = last_g[i];
+      const bool held = (x[i] <= lb[i] && gi > 0) || (x[i] >= ub[i] && gi < 0);
+      if (!held) pg = std::max(pg, std::abs(gi));
+    }
+    s.termination = iterations >= opt.max_iterations ? Termination::kMaxIterations
+                    : pg <= std::max(param.epsilon, param.epsilon_rel * x.norm()) ? Termination::kConverged
+                                                                                  : Termination::kStalled;
+  } catch (const std::exception&) {
+    // LBFGSpp throws when its line search cannot decrease Z (at the limit of precision, near
+    // the minimum): the best point seen stands.
+    s.termination = Termination::kLineSearchFailed;
+  }
+  if (cancelled) s.termination = Termination::kCancelled;
+  unpack(best_x);
+  d = dd;
+  t = tt;
+  s.final = best_terms;
+  s.iterations = std::max(iterations, 0);
+  s.seconds = since(t0);
+  return s;
+}
+
+}  // namespace
+
+std::optional<SolverKind> parse_solver(std::string_view name) {
+  if (name == "none") return SolverKind::kNone;
+  if (name == "descent") return SolverKind::kDescent;
+  if (name == "lbfgsb") return SolverKind::kLbfgsb;
+  return std::nullopt;
+}
+
+std::string_view solver_name(SolverKind k) {
+  switch (k) {
+    case SolverKind::kNone: return "none";
+    case SolverKind::kDescent: return "descent";
+    case SolverKind::kLbfgsb: return "lbfgsb";
+  }
+  return "?";
+}
+
+std::string_view termination_name(Termination t) {
+  switch (t) {
+    case Termination::kStepTooSmall: return "step too small";
+    case Termination::kStalled: return "stalled";
+    case Termination::kMaxIterations: return "iteration limit";
+    case Termination::kConverged: return "converged";
+    case Termination::kLineSearchFailed: return "line search found no decrease";
+    case Termination::kCancelled: return "cancelled";
+    case Termination::kNothingToDo: return "nothing to do";
+  }
+  return "?";
+}
+
+bool SolverOptions::validate(std::string* error) const {
+  std::ostringstream why;
+  if (max_iterations < 0) why << "max_iterations must be >= 0, got " << max_iterations;
+  else if (!(min_step > 0 && min_step < 1)) why << "min_step must lie in (0, 1), got " << min_step;
+  else if (!(relative_decrease >= 0 && relative_decrease < 1)) why << "relative_decrease must lie in [0, 1), got " << relative_decrease;
+  else if (window < 1) why << "window must be >= 1, got " << window;
+  else if (lbfgs_memory < 1 || lbfgs_memory > 100) why << "lbfgs_memory must lie in [1, 100], got " << lbfgs_memory;
+  if (why.str().empty()) return true;
+  if (error) *error = why.str();
+  return false;
+}
+
+std::string SolverSummary::brief() const {
+  std::ostringstream o;
+  o << solver << ": " << iterations << " iterations, " << evaluations << " evaluations, Z " << initial.z << " -> "
+    << final.z << ", " << termination_name(termination) << ", " << seconds << " s";
+  return o.str();
+}
+
+SolverSummary minimise(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, const Bounds& bounds,
+                       const SolverOptions& opt) {
+  project(d, t, bounds);
+  obj.hold_means(d, t);
+  if (opt.kind == SolverKind::kNone || obj.num_guns() == 0 || (!opt.move_distance && !opt.move_time)) {
+    SolverSummary s;
+    s.solver = std::string(solver_name(opt.kind));
+    s.termination = Termination::kNothingToDo;
+    s.initial = s.final = obj.evaluate(d, t);
+    s.evaluations = 1;
+    s.history.push_back(s.initial.z);
+    return s;
+  }
+  return opt.kind == SolverKind::kDescent ? descent(obj, d, t, bounds, opt) : lbfgsb(obj, d, t, bounds, opt);
+}
+
+}  // namespace sprayplan
