@@ -1,16 +1,13 @@
 #pragma once
-// `--config FILE`: a JSON object whose keys are the long option names ("gun-spacing": 4.7).
-// Plugged into CLI11 as its config formatter, so options on the command line win over it and
-// an unknown key is an error, exactly as for command-line options.
+// `--config FILE`: a JSON object whose keys are the long option names ("gun-spacing": 4.7),
+// applied to one subcommand after its command line was parsed, so that options given on the
+// command line win; an unknown key or a bad value is a usage error naming the key.
 
 #include <CLI/CLI.hpp>
+#include <string>
 
 namespace sprayplan::cli {
 
-class JsonConfig : public CLI::Config {
- public:
-  std::string to_config(const CLI::App* app, bool default_also, bool write_description, std::string prefix) const override;
-  std::vector<CLI::ConfigItem> from_config(std::istream& input) const override;
-};
+void apply_json_config(CLI::App& command, const std::string& path);
 
 }  // namespace sprayplan::cli

@@ -48,10 +48,8 @@ int run(int argc, char** argv) {
   CLI::App app{"sprayplan: spray gun configuration covers (Kout & Müller 2009)", "sprayplan"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("sprayplan ") + SPRAYPLAN_VERSION);
-  app.config_formatter(std::make_shared<JsonConfig>());
-  app.allow_config_extras(CLI::config_extras_mode::error);
 
-  std::string workpiece, out_dir, guns_csv, shape, out_file;
+  std::string workpiece, out_dir, guns_csv, shape, out_file, config;
 
   PlanArguments plan_args;
   CLI::App* plan = app.add_subcommand("plan", "compute a gun configuration cover for a workpiece");
@@ -59,7 +57,7 @@ int run(int argc, char** argv) {
   plan->add_option("-o,--output", out_dir, "output folder")->required();
   add_model_options(*plan, plan_args);
   add_solver_options(*plan, plan_args);
-  plan->set_config("--config", "", "JSON file of options (keys are the long option names)");
+  plan->add_option("--config", config, "JSON file of options (keys are the long option names)");
 
   PlanArguments eval_args;
   CLI::App* eval = app.add_subcommand("evaluate", "simulate a given gun set on a workpiece");
@@ -67,7 +65,7 @@ int run(int argc, char** argv) {
   eval->add_option("--guns", guns_csv, "gun table (guns.csv format)")->required();
   eval->add_option("-o,--output", out_dir, "output folder")->required();
   add_model_options(*eval, eval_args);
-  eval->set_config("--config", "", "JSON file of options (keys are the long option names)");
+  eval->add_option("--config", config, "JSON file of options (keys are the long option names)");
 
   ShapeOptions shape_opt;
   CLI::App* gen = app.add_subcommand("generate", "write one of the procedural workpieces");
@@ -111,6 +109,7 @@ int run(int argc, char** argv) {
 
   const bool is_plan = plan->parsed();
   PlanArguments& args = is_plan ? plan_args : eval_args;
+  if (!config.empty()) apply_json_config(is_plan ? *plan : *eval, config);
   finalise(args);
   Progress progress(!args.quiet && stderr_is_terminal());
   RunInfo info;

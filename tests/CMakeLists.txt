@@ -6,8 +6,11 @@ include(GoogleTest)
 file(GLOB SPRAYPLAN_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(sprayplan_tests ${SPRAYPLAN_UNIT_TESTS})
 target_link_libraries(sprayplan_tests PRIVATE sprayplan::core sprayplan::warnings GTest::gtest_main
-                      OpenMP::OpenMP_CXX)
+                      OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+# The command-line tests run the real binary.
+add_dependencies(sprayplan_tests sprayplan)
 target_compile_definitions(sprayplan_tests PRIVATE
   SPRAYPLAN_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
-  SPRAYPLAN_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  SPRAYPLAN_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+  SPRAYPLAN_BINARY="$<TARGET_FILE:sprayplan>")
 gtest_discover_tests(sprayplan_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

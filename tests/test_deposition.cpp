@@ -81,12 +81,28 @@ TEST(Deposition, ObliqueImpactIsReducedByTheEfficiencyTable) {
   for (double tilt : {20.0, 45.0, 70.0, 85.0}) {
     const double m[3] = {std::sin(tilt * kDeg), 0, std::cos(tilt * kDeg)};
     const double zeta = tilt <= 30 ? 1.0 : tilt <= 60 ? 1.0 - 0.4 * (tilt - 30) / 30 : 0.6 * (90 - tilt) / 30;
-    // θ_imp comes from a 2e-8 rad acos: ζ moves by ~1e-8 of itself.
-    EXPECT_NEAR(model.influence(s, m, g, a), f0 * std::cos(tilt * kDeg) * zeta, 1e-7 * f0) << tilt;
+    EXPECT_NEAR(model.influence(s, m, g, a), f0 * std::cos(tilt * kDeg) * zeta, 1e-12 * f0) << tilt;
   }
   // Facing away: nothing lands.
   const double back[3] = {0, 0, -1};
   EXPECT_EQ(model.influence(s, back, g, a), 0.0);
+}
+
+TEST(Deposition, FastAcosIsWithinItsBound) {
+  double worst = 0;
+  for (int i = 0; i <= 100000; ++i) {
+    const double x = i / 100000.0;
+    worst = std::max(worst, std::abs(DepositionModel::acos01(x) - std::acos(x)));
+  }
+  EXPECT_LT(worst, 2.5e-8);
+  // And the fast influence stays within 1e-6 of the exact one on a normal and an oblique pair.
+  const DepositionModel model;
+  for (double tilt : {0.0, 40.0, 80.0}) {
+    const double rho2 = 2500 + 100, ra = std::sqrt(2500.0), rm = -std::sqrt(rho2) * std::cos(tilt * kDeg);
+    const double exact = model.influence_from_products<false>(rho2, ra, rm, std::cos(tilt * kDeg), nullptr);
+    const double fast = model.influence_from_products<true>(rho2, ra, rm, std::cos(tilt * kDeg), nullptr);
+    EXPECT_NEAR(fast, exact, 1e-6 * exact) << tilt;
+  }
 }
 
 TEST(Deposition, ZeroOutsideTheCone) {

@@ -57,12 +57,14 @@ TEST(Objective, TermsMatchTheirDefinitions) {
   obj.hold_means(d, t);
   const Objective::Terms z = obj.evaluate(d, t);
 
-  // Z_e through the independent simulation.
+  // Z_e through the independent simulation (exact acos there, the 2e-8 rad one in the
+  // objective: thicknesses agree to 1e-6 of themselves).
   const GunState guns{p.base, p.dir, d, t};
   const Eigen::VectorXd a = simulate_thickness(p.model, p.samples.position, p.samples.normal, guns, p.pairs);
-  EXPECT_NEAR((obj.thickness(d, t) - a).cwiseAbs().maxCoeff(), 0.0, 1e-12);
+  ASSERT_GT(a.minCoeff(), 0.0);
+  EXPECT_LT(((obj.thickness(d, t) - a).array() / a.array()).abs().maxCoeff(), 1e-6);
   const double ze = (w.array() * ((S - a).array() / S.mean()).square()).mean();
-  EXPECT_NEAR(z.ze, ze, 1e-12 * ze);
+  EXPECT_NEAR(z.ze, ze, 1e-5 * ze);
 
   // Smoothness by brute-force neighbours.
   double zd = 0, zt = 0, gap = 0;
@@ -89,7 +91,7 @@ TEST(Objective, TermsMatchTheirDefinitions) {
   EXPECT_NEAR(obj.gap_mean(), gap, 1e-12 * gap);
   EXPECT_NEAR(z.zd, zd, 1e-10 * zd);
   EXPECT_NEAR(z.zt, zt, 1e-10 * zt);
-  EXPECT_NEAR(z.z, ze + 5 / gap * zd + 5 / gap * zt, 1e-10 * z.z);
+  EXPECT_NEAR(z.z, z.ze + 5 / gap * zd + 5 / gap * zt, 1e-10 * z.z);
 }
 
 /// Central differences, checked against the halved step so that a table breakpoint or the cone

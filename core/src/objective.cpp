@@ -77,7 +77,7 @@ void Objective::compute_influences(const Eigen::VectorXd& d, bool derivative) co
     for (std::int64_t p = pairs_.offsets[j]; p < pairs_.offsets[j + 1]; ++p) {
       const PairGeometry& q = geometry_[p];
       const double rho2 = q.uu - 2 * dj * q.un + dj * dj;
-      f_[p] = model_.influence_from_products(rho2, dj - q.un, q.um - dj * q.nm, q.nm, derivative ? &fp_[p] : nullptr);
+      f_[p] = model_.influence_from_products<true>(rho2, dj - q.un, q.um - dj * q.nm, q.nm, derivative ? &fp_[p] : nullptr);
     }
   }
   pair_evaluations_ += pairs_.size();

@@ -78,13 +78,17 @@ class DepositionModel {
 
   double evaluate(const double* s, const double* m, const double* g, const double* a, double* df_dd) const {
     const double rx = s[0] - g[0], ry = s[1] - g[1], rz = s[2] - g[2];
-    return influence_from_products(rx * rx + ry * ry + rz * rz, rx * a[0] + ry * a[1] + rz * a[2],
-                                   rx * m[0] + ry * m[1] + rz * m[2], -(a[0] * m[0] + a[1] * m[1] + a[2] * m[2]), df_dd);
+    return influence_from_products<false>(rx * rx + ry * ry + rz * rz, rx * a[0] + ry * a[1] + rz * a[2],
+                                          rx * m[0] + ry * m[1] + rz * m[2],
+                                          -(a[0] * m[0] + a[1] * m[1] + a[2] * m[2]), df_dd);
   }
 
  public:
   /// f (and ∂f/∂d) from the pair's dot products: |r|², r·a, r·m and n·m (n = −a). The objective
   /// keeps u = s − b per pair, so that r = u − d·n gives these without touching the points.
+  /// Fast = true takes θ and θ_imp from acos01 (2e-8 rad, 1e-6 of the thickness at worst): the
+  /// optimiser's inner loop uses it; every reported thickness uses std::acos (Fast = false).
+  template <bool Fast>
   double influence_from_products(double rho2, double ra, double rm, double nm, double* df_dd) const {
     if (df_dd) *df_dd = 0;
     if (!(rho2 > 0) || ra <= 0 || ra * ra < cos2_gamma_ * rho2) return 0;  // outside the cone
@@ -92,8 +96,8 @@ class DepositionModel {
     const double inv_rho = 1.0 / std::sqrt(rho2);
     const double cos_t = std::min(1.0, ra * inv_rho);
     const double cos_imp = std::min(1.0, -rm * inv_rho);
-    const double theta = acos01(cos_t);
-    const double theta_imp = acos01(cos_imp);
+    const double theta = Fast ? acos01(cos_t) : std::acos(cos_t);
+    const double theta_imp = Fast ? acos01(cos_imp) : std::acos(cos_imp);
     double dh_step, dz_step;
     const double h = lerp(h_, theta * inv_h_step_, df_dd ? &dh_step : nullptr);
     const double z = lerp(zeta_, theta_imp * inv_zeta_step_, df_dd ? &dz_step : nullptr);
@@ -115,9 +119,8 @@ class DepositionModel {
     return f;
   }
 
-  /// acos on [0, 1] to 2e-8 rad (Abramowitz & Stegun 4.4.46): a third of the cost of std::acos,
-  /// which was a third of the whole descent. The tables are interpolated in θ, so this error
-  /// moves H by ~1e-7 of itself; report.json says so.
+  /// acos on [0, 1] to 2e-8 rad (Abramowitz & Stegun 4.4.46) in a fifth of std::acos's time;
+  /// std::acos was a third of a solve. (An accurate Chebyshev form cost as much as std::acos.)
   static double acos01(double x) {
     x = std::clamp(x, 0.0, 1.0);
     const double p = 1.5707963050 +
