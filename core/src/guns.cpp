@@ -180,10 +180,13 @@ Points interpolate_directions(const GunSurface& surface, const SurfacePoints& pt
 
 std::vector<GunLevel> make_gun_levels(const GunSurface& surface, const GunLayoutOptions& opt) {
   std::vector<GunLevel> levels(static_cast<size_t>(opt.levels));
-  for (int l = 0; l < opt.levels; ++l) {
+  const int first = opt.finest_only ? opt.levels - 1 : 0;
+  for (int l = first; l < opt.levels; ++l) {
     TurkOptions t = opt.turk;
     t.spacing_mm = opt.spacing(l);
-    t.seed = derive_seed(opt.seed, 100 + static_cast<std::uint64_t>(l));
+    // Streams counted from the finest level: a level's guns do not depend on how many coarser
+    // levels there are.
+    t.seed = derive_seed(opt.seed, 100 + static_cast<std::uint64_t>(opt.levels - 1 - l));
     GunLevel& g = levels[static_cast<size_t>(l)];
     g.spacing_mm = t.spacing_mm;
     const SurfacePoints pts = distribute_points(surface.mesh, surface.topology, t, &g.turk);

@@ -31,8 +31,9 @@ Neighbourhood build(const Points& points, const Points& queries, int k, bool exc
   tree.buildIndex();
   // A few spare candidates, so that ties at the k-th distance are broken by index.
   const size_t want = std::min<size_t>(static_cast<size_t>(k) + (exclude_self ? 1 : 0) + 3, static_cast<size_t>(points.rows()));
-  double gap_sum = 0;
-#pragma omp parallel for schedule(static) reduction(+ : gap_sum)
+  // Per-point gaps summed in order afterwards: the same gap_mean for any thread count.
+  std::vector<double> gaps(static_cast<size_t>(nq), 0.0);
+#pragma omp parallel for schedule(static)
   for (Index j = 0; j < nq; ++j) {
     std::vector<std::uint32_t> idx(want);
     std::vector<double> d2(want);
@@ -61,8 +62,10 @@ Neighbourhood build(const Points& points, const Points& queries, int k, bool exc
       gap += std::sqrt(c[q2].first);
     }
     for (size_t q2 = 0; q2 < use; ++q2) nb.weight[row + q2] /= wsum;
-    gap_sum += use ? gap / static_cast<double>(use) : 0.0;
+    gaps[j] = use ? gap / static_cast<double>(use) : 0.0;
   }
+  double gap_sum = 0;
+  for (double g : gaps) gap_sum += g;
   nb.gap_mean = gap_sum / nq;
   return nb;
 }

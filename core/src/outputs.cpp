@@ -57,7 +57,7 @@ void write_samples_csv(const std::string& path, const EvaluatedPoints& e) {
     std::fprintf(f, "%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,", i, p(i, 0), p(i, 1), p(i, 2),
                  n(i, 0), n(i, 1), n(i, 2), e.target_mm[i], e.thickness_mm[i], e.rel_error[i], e.interior[i]);
     if (std::isfinite(bd)) std::fprintf(f, "%.17g\n", bd);
-    else std::fprintf(f, "\n");  // farther than the 4 R the distance is computed to
+    else std::fprintf(f, "\n");  // farther than R: interior, the distance is not computed
   }
   close_checked(f, path);
 }

@@ -50,7 +50,7 @@ EvaluatedPoints make_point_set(const PlanResult& r, double spacing, std::uint64_
   e.points = distribute_points(r.mesh, r.topology, t);
   e.target_mm = targets_at(r.mesh, e.points, r.options.target_mm);
   const double radius = r.options.footprint_radius_mm();
-  e.boundary_distance_mm = boundary_distance(r.mesh, r.topology, e.points.position, 4 * radius);
+  e.boundary_distance_mm = boundary_distance(r.mesh, r.topology, e.points.position, radius);
   e.interior = interior_mask(e.boundary_distance_mm, radius);
   return e;
 }
@@ -84,7 +84,9 @@ void finish(PlanResult& r, OcclusionBackend& backend, const ProgressFn& progress
   if (o.dense_factor > 0) {
     notice(progress, "dense evaluation");
     Timer timer{r, "dense evaluation"};
-    r.dense = make_point_set(r, o.sample_spacing_mm / o.dense_factor, kDenseStream, 10);
+    // A few repulsion rounds are enough here: the set measures between the samples, and its
+    // evenness does not enter any sum the solver saw.
+    r.dense = make_point_set(r, o.sample_spacing_mm / o.dense_factor, kDenseStream, 5);
     evaluate_points(r, r.dense, backend, vis);
   }
   {
@@ -217,8 +219,10 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
     g.levels = o.levels;
     g.seed = o.seed;
     g.turk.iterations = o.turk_iterations;
+    g.finest_only = o.solver == SolverKind::kNone;
     levels = make_gun_levels(surface, g);
-    for (const GunLevel& l : levels) r.level_sizes.push_back(l.size());
+    for (const GunLevel& l : levels)
+      if (l.size() > 0) r.level_sizes.push_back(l.size());
   }
   const SampleIndex index(r.samples.points.position, r.samples.points.normal);
   const VisibilityOptions vis = visibility_options(o, o.distance_min_mm, o.distance_max_mm);

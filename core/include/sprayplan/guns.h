@@ -53,13 +53,15 @@ struct GunLayoutOptions {
   int levels = 3;                  // hierarchy levels; each coarser one has spacing × √2
   std::uint64_t seed = 1;
   TurkOptions turk;                // spacing and seed are set per level
+  bool finest_only = false;        // leave the coarser levels empty (no hierarchy to solve)
 
   bool validate(std::string* error) const;
   /// Spacing of level l, l = 0 the coarsest, levels − 1 the finest.
   double spacing(int level) const;
 };
 
-/// Generates every level independently (its own Turk run and seed), ordered coarsest first.
+/// Generates every level independently (its own Turk run and seed), ordered coarsest first;
+/// with finest_only, the coarser entries stay empty.
 std::vector<GunLevel> make_gun_levels(const GunSurface& surface, const GunLayoutOptions& options);
 
 /// n_j for points on the gun surface (barycentric interpolation, renormalised).
