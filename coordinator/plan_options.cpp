@@ -36,8 +36,11 @@ void add_solver_options(CLI::App& app, PlanArguments& a) {
   app.add_option("--ct", p.ct, "time smoothness weight c_t (C_t = c_t / gap_mean)")->capture_default_str();
   app.add_option("--solver", a.solver, "lbfgsb (quasi-Newton with bounds), descent (the paper's), none (initial cover)")
       ->capture_default_str();
-  app.add_option("--max-iterations", p.max_iterations, "iteration limit per solve")->capture_default_str();
+  app.add_option("--max-iterations", p.max_iterations, "iteration limit per solve (default: descent 500, lbfgsb 200)");
   app.add_option("--wls-rounds", p.wls_rounds, "weighted least squares rounds on the finest level")->capture_default_str();
+  app.add_option("--wls-iterations", p.wls_max_iterations, "iteration limit per weighted round")->capture_default_str();
+  app.add_option("--tolerance", p.relative_decrease,
+                 "stop when Z fell by less than this (relative) over 10 iterations; default: descent 1e-7, lbfgsb 1e-5");
   app.add_option("--extend-boundary", p.extend_boundary_mm,
                  "width (mm) of the virtual strip beyond the boundary that carries guns; 0: none; default: the "
                  "footprint radius");

@@ -144,6 +144,7 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
         w = raw / raw.mean();
         obj.set_weights(w);
         SolverOptions so = opt.solver;
+        so.max_iterations = opt.wls_max_iterations;
         so.callback = [&](const IterationRecord& r) { return report("wls", round, r); };
         WlsRound wr;
         wr.round = round;
@@ -155,6 +156,8 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
           best_max = wr.interior_max_abs_rel_error;
           best_d = d, best_t = t, best_w = w;
           result.kept_round = round;
+        } else {
+          break;  // "as long as an improvement can be noticed" (§5.2)
         }
       }
       d = best_d, t = best_t;

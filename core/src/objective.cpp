@@ -188,6 +188,42 @@ Objective::Terms Objective::evaluate(const Eigen::VectorXd& d, const Eigen::Vect
   return terms;
 }
 
+void Objective::curvature_diagonal(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& hd,
+                                   Eigen::VectorXd& ht) const {
+  compute_influences(d, true);
+  const Index n = num_guns(), m = num_samples();
+  hd.setZero(n);
+  ht.setZero(n);
+  const double q = model_.flow_rate();
+  const double scale = m > 0 ? 2.0 * q * q / (m * s_mean_ * s_mean_) : 0.0;
+#pragma omp parallel for schedule(dynamic, 64)
+  for (Index j = 0; j < n; ++j) {
+    double sd = 0, st = 0;
+    for (std::int64_t p = pairs_.offsets[j]; p < pairs_.offsets[j + 1]; ++p) {
+      const double w = weight_[pairs_.samples[p]];
+      st += w * f_[p] * f_[p];
+      sd += w * fp_[p] * fp_[p];
+    }
+    ht[j] = scale * st;
+    hd[j] = scale * sd * t[j] * t[j];
+  }
+  if (n == 0) return;
+  // Smoothness: diag of (2/(N mean²)) (I − W)ᵀ(I − W) = (2/(N mean²)) Σ_j (δ_jk − W_jk)².
+  const int k = nb_.k;
+  const double sd = 2.0 * cd_ / (n * d_mean_ * d_mean_), st = 2.0 * ct_ / (n * t_mean_ * t_mean_);
+  for (Index j = 0; j < n; ++j) {
+    hd[j] += sd;
+    ht[j] += st;
+    for (int q2 = 0; q2 < k; ++q2) {
+      const size_t r = static_cast<size_t>(j) * k + q2;
+      const Index l = nb_.index[r];
+      if (l < 0) continue;
+      hd[l] += sd * w_dnormal_[r] * w_dnormal_[r];
+      ht[l] += st * nb_.weight[r] * nb_.weight[r];
+    }
+  }
+}
+
 Eigen::VectorXd Objective::thickness(const Eigen::VectorXd& d, const Eigen::VectorXd& t) const {
   compute_influences(d, false);
   Eigen::VectorXd a;

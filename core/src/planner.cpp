@@ -146,10 +146,12 @@ bool PlanOptions::validate(std::string* error) const {
         << footprint_radius_mm() << " mm (SPEC §4: coarse footprints must still overlap); use fewer levels";
   } else if (!(cd >= 0) || !(ct >= 0) || !std::isfinite(cd) || !std::isfinite(ct)) {
     why << "cd and ct must be finite and >= 0, got " << cd << " and " << ct;
-  } else if (max_iterations < 0) {
-    why << "max_iterations must be >= 0, got " << max_iterations;
   } else if (wls_rounds < 0 || wls_rounds > 20) {
     why << "wls_rounds must lie in [0, 20], got " << wls_rounds;
+  } else if (wls_max_iterations < 0) {
+    why << "wls_max_iterations must be >= 0, got " << wls_max_iterations;
+  } else if (!(relative_decrease < 1) || !std::isfinite(relative_decrease)) {
+    why << "relative_decrease must be < 1 (negative: the solver's default), got " << relative_decrease;
   } else if (visibility != "embree" && visibility != "egl" && visibility != "brute-force") {
     why << "visibility must be embree or egl, got '" << visibility << "'";
   } else if (!std::isfinite(extend_boundary_mm)) {
@@ -165,6 +167,18 @@ bool PlanOptions::validate(std::string* error) const {
   return false;
 }
 
+double default_relative_decrease(SolverKind kind) {
+  // SPEC §4 fixes 1e-7 for the paper's descent. L-BFGS-B reaches within 1 % of its converged
+  // objective long before that (measured in docs/solvers.md), so it stops at 1e-5.
+  return kind == SolverKind::kLbfgsb ? 1e-5 : 1e-7;
+}
+
+int default_max_iterations(SolverKind kind) {
+  // SPEC §4: 500 for the descent. L-BFGS-B on the B-pillar's finest level is within 0.6 % of its
+  // 500-iteration objective after 200 (docs/solvers.md).
+  return kind == SolverKind::kLbfgsb ? 200 : 500;
+}
+
 double PlanOptions::footprint_radius_mm() const {
   return 0.5 * (distance_min_mm + distance_max_mm) * std::tan(deposition.opening_angle_deg * std::numbers::pi / 180);
 }
@@ -176,7 +190,9 @@ HierarchyOptions PlanOptions::hierarchy() const {
   h.objective.cd = cd;
   h.objective.ct = ct;
   h.solver.kind = solver;
-  h.solver.max_iterations = max_iterations;
+  h.solver.max_iterations = max_iterations >= 0 ? max_iterations : default_max_iterations(solver);
+  h.solver.relative_decrease = relative_decrease >= 0 ? relative_decrease : default_relative_decrease(solver);
+  h.wls_max_iterations = wls_max_iterations;
   h.wls_rounds = wls_rounds;
   return h;
 }

@@ -104,19 +104,27 @@ SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, con
   SolverSummary s;
   s.solver = "lbfgsb";
   const Index n = obj.num_guns();
-  // Distances (~50 mm) and times (~0.4 s) differ by orders of magnitude: scale both to ~1.
-  const double sd = obj.d_mean(), st = obj.t_mean();
+  // Distances (~50 mm) and times (~0.4 s) differ by orders of magnitude, and the curvature per
+  // gun varies with its footprint (walls, boundary strip): precondition each variable by the
+  // Gauss-Newton diagonal, x_k = v_k·sqrt(H_kk), which makes every curvature about 1.
   const Index nd = opt.move_distance ? n : 0, nt = opt.move_time ? n : 0;
+  Eigen::VectorXd hd, ht;
+  obj.curvature_diagonal(d, t, hd, ht);
+  auto safe = [](const Eigen::VectorXd& h) {
+    const double floor = 1e-12 * std::max(h.maxCoeff(), 1e-300);
+    return h.cwiseMax(floor).cwiseSqrt().cwiseInverse().eval();  // the unit of x_k
+  };
+  const Eigen::VectorXd ud = safe(hd), ut = safe(ht);
   Eigen::VectorXd x(nd + nt), lb(nd + nt), ub(nd + nt);
   for (Index j = 0; j < nd; ++j) {
-    x[j] = d[j] / sd;
-    lb[j] = bounds.d_min / sd;
-    ub[j] = bounds.d_max / sd;
+    x[j] = d[j] / ud[j];
+    lb[j] = bounds.d_min / ud[j];
+    ub[j] = bounds.d_max / ud[j];
   }
   for (Index j = 0; j < nt; ++j) {
-    x[nd + j] = t[j] / st;
+    x[nd + j] = t[j] / ut[j];
     lb[nd + j] = 0;
-    ub[nd + j] = bounds.t_max.size() == n ? bounds.t_max[j] / st : std::numeric_limits<double>::infinity();
+    ub[nd + j] = bounds.t_max.size() == n ? bounds.t_max[j] / ut[j] : std::numeric_limits<double>::infinity();
   }
   x = x.cwiseMax(lb).cwiseMin(ub);
   Eigen::VectorXd dd = d, tt = t, gd, gt, best_x = x, last_g = Eigen::VectorXd::Zero(x.size());
@@ -124,8 +132,8 @@ SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, con
   Objective::Terms best_terms;
   bool cancelled = false;
   auto unpack = [&](const Eigen::VectorXd& y) {
-    for (Index j = 0; j < nd; ++j) dd[j] = y[j] * sd;
-    for (Index j = 0; j < nt; ++j) tt[j] = y[nd + j] * st;
+    for (Index j = 0; j < nd; ++j) dd[j] = y[j] * ud[j];
+    for (Index j = 0; j < nt; ++j) tt[j] = y[nd + j] * ut[j];
   };
   // LBFGSpp's decrease test compares |f_{k−past} − f_k| with δ·max(1, |f|): absolute for a Z of
   // order 1e-5. Scaling Z so that it starts at 1e6 makes the test relative down to Z0·1e-6.
@@ -139,8 +147,8 @@ SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, con
       scale = z.z > 0 ? 1e6 / z.z : 1.0;
     }
     g.resize(y.size());
-    for (Index j = 0; j < nd; ++j) g[j] = scale * gd[j] * sd;
-    for (Index j = 0; j < nt; ++j) g[nd + j] = scale * gt[j] * st;
+    for (Index j = 0; j < nd; ++j) g[j] = scale * gd[j] * ud[j];
+    for (Index j = 0; j < nt; ++j) g[nd + j] = scale * gt[j] * ut[j];
     last_g = g;
     if (z.z < best) {
       best = z.z;

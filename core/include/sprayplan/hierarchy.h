@@ -9,8 +9,8 @@
 // on the time block with 0 < c_i ≤ 1 (t_i at most its interpolated time), then the level is
 // solved. Visibility is recomputed at each level's starting distances. On the finest level, the
 // weighted least squares rounds follow: w_i ← w_i·|S_i − A_i|, clamped to [0.1, 10] × the mean,
-// renormalised to mean 1, solved again warm-started; the round with the smallest maximum error
-// over the interior samples is kept.
+// renormalised to mean 1, solved again warm-started, as long as the maximum error over the
+// interior samples improves (at most wls_rounds rounds); the best round is kept.
 
 #include <functional>
 #include <string>
@@ -30,9 +30,10 @@ struct HierarchyOptions {
   ObjectiveOptions objective;
   SolverOptions solver;
   int wls_rounds = 5;             // weighted rounds after the plain solve, at most
+  int wls_max_iterations = 100;   // per weighted round
   double wls_weight_min = 0.1;    // clamp, × the mean weight
   double wls_weight_max = 10;
-  int correction_iterations = 50; // per-gun time correction after a transfer
+  int correction_iterations = 20; // per-gun time correction after a transfer
 
   bool validate(std::string* error) const;
 };

@@ -57,6 +57,11 @@ class Objective {
   Terms evaluate(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd* grad_d, Eigen::VectorXd* grad_t,
                  std::vector<Index>* m_k = nullptr) const;
 
+  /// The Gauss–Newton diagonal of ∂²Z (data term through f and ∂f/∂d, smoothness exactly):
+  /// the per-variable curvature L-BFGS-B is preconditioned with.
+  void curvature_diagonal(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& hd,
+                          Eigen::VectorXd& ht) const;
+
   /// A_i, background included.
   Eigen::VectorXd thickness(const Eigen::VectorXd& d, const Eigen::VectorXd& t) const;
   /// τ* minimising Z_e with every t_j = τ at distances d (closed form; SPEC §4's initialisation).

@@ -32,8 +32,12 @@ struct PlanOptions {
   double cd = 5;
   double ct = 5;
   SolverKind solver = SolverKind::kLbfgsb;
-  int max_iterations = 500;
+  int max_iterations = -1;            // per solve; < 0: the solver's default (descent 500, lbfgsb 200)
+  /// Stop when Z fell by less than this, relative, over 10 iterations; < 0: the solver's
+  /// default (descent 1e-7 as SPEC §4 says, L-BFGS-B 1e-5).
+  double relative_decrease = -1;
   int wls_rounds = 5;
+  int wls_max_iterations = 100;      // per weighted round (warm-started)
   std::string visibility = "embree";  // "embree" or "egl"
   double extend_boundary_mm = -1;     // strip width; < 0: the footprint radius R; 0: off
   std::uint64_t seed = 1;
@@ -80,6 +84,9 @@ struct PlanResult {
   std::vector<std::pair<std::string, double>> timings_s;  // in phase order
   std::vector<std::string> warnings;
 };
+
+double default_relative_decrease(SolverKind kind);
+int default_max_iterations(SolverKind kind);
 
 /// Phase notices ("sampling", "guns", …) reach `progress` with iteration 0.
 PlanResult plan(Mesh mesh, const PlanOptions& options, const ProgressFn& progress = {});

@@ -1,0 +1,87 @@
+#include <gtest/gtest.h>
+
+#include "sprayplan/hierarchy.h"
+#include "sprayplan/planner.h"
+#include "sprayplan/shapes.h"
+#include "test_problems.h"
+
+namespace sprayplan {
+namespace {
+
+TEST(Hierarchy, TransferIsShepardOverTheNearestCoarseGuns) {
+  const test::SmallProblem coarse = test::small_plane(60, 6, 9, 1), fine = test::small_plane(60, 6, 6, 2);
+  const Index nc = coarse.guns.size(), nf = fine.guns.size();
+  // Constant fields come through exactly; a linear one nearly (inverse-distance weights).
+  Eigen::VectorXd d(nc), t = Eigen::VectorXd::Constant(nc, 0.25), d2, t2;
+  for (Index j = 0; j < nc; ++j) d[j] = 40 + 0.1 * coarse.guns.base(j, 0);
+  transfer_level(coarse.guns.base, d, t, fine.guns.base, d2, t2);
+  ASSERT_EQ(d2.size(), nf);
+  EXPECT_NEAR((t2.array() - 0.25).abs().maxCoeff(), 0.0, 1e-15);
+  for (Index j = 0; j < nf; ++j) EXPECT_NEAR(d2[j], 40 + 0.1 * fine.guns.base(j, 0), 0.6);
+  // The first neighbour dominates when a fine gun sits on a coarse one.
+  Eigen::VectorXd d3, t3;
+  transfer_level(coarse.guns.base, d, t, coarse.guns.base, d3, t3);
+  EXPECT_NEAR((d3 - d).cwiseAbs().maxCoeff(), 0.0, 1e-12);
+}
+
+PlanOptions coarse_options(SolverKind solver, int levels, int wls) {
+  PlanOptions o;
+  o.sample_spacing_mm = 6;
+  o.gun_spacing_mm = 6;
+  o.levels = levels;
+  o.solver = solver;
+  o.wls_rounds = wls;
+  o.dense_factor = 0;
+  o.turk_iterations = 20;
+  return o;
+}
+
+TEST(Hierarchy, LevelsAreSolvedCoarseToFineWithTheCorrectionsReported) {
+  const PlanResult r = plan(generate_shape(Shape::kPlane), coarse_options(SolverKind::kLbfgsb, 2, 0));
+  ASSERT_EQ(r.hierarchy.levels.size(), 2u);
+  const LevelReport& c = r.hierarchy.levels[0];
+  const LevelReport& f = r.hierarchy.levels[1];
+  EXPECT_GT(c.initial_time_s, 0);
+  EXPECT_NEAR(f.transfer_scale, static_cast<double>(c.guns) / f.guns, 1e-12);
+  EXPECT_NEAR(f.transfer_scale, 0.5, 0.05);  // density halves per level
+  EXPECT_GT(f.global_correction, 0.8);
+  EXPECT_LT(f.global_correction, 1.25);
+  EXPECT_GT(f.correction.iterations, 0);
+  // The finer level starts far better than the coarse one did: the transfer carries the solution.
+  EXPECT_LT(f.solve.initial.z, 0.2 * c.solve.initial.z);
+  EXPECT_LT(f.solve.final.z, f.solve.initial.z);
+  EXPECT_EQ(r.guns.size(), f.guns);
+}
+
+TEST(Hierarchy, WeightedRoundsLowerTheHillsMaximumError) {
+  // Fig. 5: plain least squares smooths the hill out; the weighted rounds bring the maximum down.
+  const PlanResult r = plan(generate_shape(Shape::kHill), coarse_options(SolverKind::kLbfgsb, 2, 3));
+  ASSERT_GE(r.hierarchy.wls.size(), 2u);
+  const double plain = r.hierarchy.wls[0].interior_max_abs_rel_error;
+  const double kept = r.hierarchy.wls[static_cast<size_t>(r.hierarchy.kept_round)].interior_max_abs_rel_error;
+  EXPECT_GT(r.hierarchy.kept_round, 0);
+  EXPECT_LT(kept, 0.9 * plain);
+  EXPECT_NEAR(r.samples.inner.max_abs_rel_error, kept, 0.2 * kept);  // the kept round is what is reported
+}
+
+TEST(Hierarchy, HierarchicalDescentEndsAtOrBelowPlainDescentOnTheHill) {
+  // Fig. 4 bottom, at test densities: the same descent, with and without coarser levels.
+  PlanOptions o = coarse_options(SolverKind::kDescent, 3, 0);
+  o.max_iterations = 150;
+  const PlanResult h = plan(generate_shape(Shape::kHill), o);
+  o.levels = 1;
+  const PlanResult p = plan(generate_shape(Shape::kHill), o);
+  EXPECT_LE(h.hierarchy.levels.back().solve.final.z, p.hierarchy.levels.back().solve.final.z);
+}
+
+TEST(Hierarchy, OptionsValidate) {
+  std::string why;
+  EXPECT_TRUE(HierarchyOptions{}.validate(&why));
+  HierarchyOptions bad;
+  bad.wls_weight_min = 2;
+  EXPECT_FALSE(bad.validate(&why));
+  EXPECT_NE(why.find("wls"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sprayplan

@@ -1,0 +1,151 @@
+#include <gtest/gtest.h>
+
+#include "sprayplan/solver.h"
+#include "test_problems.h"
+
+namespace sprayplan {
+namespace {
+
+struct Start {
+  Eigen::VectorXd d, t;
+};
+
+Start paper_start(const Objective& obj) {
+  Start s;
+  s.d = Eigen::VectorXd::Constant(obj.num_guns(), 48.75);
+  s.t = Eigen::VectorXd::Constant(obj.num_guns(), obj.best_common_time(s.d));
+  return s;
+}
+
+TEST(Descent, FirstStepIsTheSpecRule) {
+  // One iteration by hand: v_k = (M/M_k)·∂Z/∂x_k, Δd = −α Z v_d/|v_d|², Δt = −α Z v_t/|v_t|²,
+  // with α = 1 when that lowers Z (it does from the paper's start).
+  const test::SmallProblem p = test::small_plane(60, 4, 6);
+  Objective obj = test::make_objective(p);
+  Start s = paper_start(obj);
+  obj.hold_means(s.d, s.t);
+  Eigen::VectorXd gd, gt;
+  std::vector<Index> mk;
+  const double z = obj.evaluate(s.d, s.t, &gd, &gt, &mk).z;
+  const double m = obj.num_samples();
+  Eigen::VectorXd vd(gd.size()), vt(gt.size());
+  for (Index j = 0; j < gd.size(); ++j) {
+    ASSERT_GT(mk[j], 0);
+    vd[j] = m / mk[j] * gd[j];
+    vt[j] = m / mk[j] * gt[j];
+  }
+  const Eigen::VectorXd d1 = (s.d - z / vd.squaredNorm() * vd).cwiseMax(32.5).cwiseMin(65.0);
+  const Eigen::VectorXd t1 = (s.t - z / vt.squaredNorm() * vt).cwiseMax(0.0);
+  ASSERT_LT(obj.evaluate(d1, t1).z, z);
+
+  SolverOptions opt;
+  opt.kind = SolverKind::kDescent;
+  opt.max_iterations = 1;
+  const SolverSummary sum = minimise(obj, s.d, s.t, Bounds{}, opt);
+  EXPECT_EQ(sum.iterations, 1);
+  EXPECT_EQ(sum.termination, Termination::kMaxIterations);
+  EXPECT_NEAR((s.d - d1).cwiseAbs().maxCoeff(), 0.0, 1e-12);
+  EXPECT_NEAR((s.t - t1).cwiseAbs().maxCoeff(), 0.0, 1e-15);
+}
+
+TEST(Descent, DecreasesMonotonicallyAndSaysWhyItStopped) {
+  const test::SmallProblem p = test::small_plane(60, 4, 6);
+  Objective obj = test::make_objective(p);
+  Start s = paper_start(obj);
+  SolverOptions opt;
+  opt.kind = SolverKind::kDescent;
+  opt.max_iterations = 60;
+  const SolverSummary sum = minimise(obj, s.d, s.t, Bounds{}, opt);
+  ASSERT_EQ(sum.history.size(), static_cast<size_t>(sum.iterations) + 1);
+  for (size_t k = 1; k < sum.history.size(); ++k) EXPECT_LT(sum.history[k], sum.history[k - 1]);
+  EXPECT_LT(sum.final.z, 0.5 * sum.initial.z);
+  EXPECT_EQ(sum.termination, Termination::kMaxIterations);
+  EXPECT_GE(s.d.minCoeff(), 32.5);
+  EXPECT_LE(s.d.maxCoeff(), 65.0);
+  EXPECT_GE(s.t.minCoeff(), 0.0);
+  EXPECT_NE(sum.brief().find("iteration limit"), std::string::npos);
+
+  // A tolerance it cannot miss stops it as stalled.
+  opt.relative_decrease = 0.5;
+  opt.max_iterations = 500;
+  const SolverSummary stalled = minimise(obj, s.d, s.t, Bounds{}, opt);
+  EXPECT_EQ(stalled.termination, Termination::kStalled);
+  EXPECT_EQ(stalled.iterations, opt.window);
+}
+
+TEST(Descent, TimeBlockAloneKeepsDistancesAndHonoursUpperBounds) {
+  const test::SmallProblem p = test::small_plane(60, 4, 6);
+  Objective obj = test::make_objective(p);
+  Start s = paper_start(obj);
+  const Eigen::VectorXd d0 = s.d;
+  Bounds b;
+  b.t_max = s.t * 1.001;  // c_i ≤ 1 of the hierarchy's correction
+  SolverOptions opt;
+  opt.kind = SolverKind::kDescent;
+  opt.move_distance = false;
+  opt.max_iterations = 30;
+  minimise(obj, s.d, s.t, b, opt);
+  EXPECT_EQ(s.d, d0);
+  EXPECT_LE((s.t - b.t_max).maxCoeff(), 0.0);
+}
+
+TEST(Lbfgsb, ReachesALowerObjectiveThanTheDescentInTheSameIterations) {
+  const test::SmallProblem p = test::small_plane(80, 4, 6);
+  Objective obj = test::make_objective(p);
+  Start a = paper_start(obj), b = a;
+  SolverOptions opt;
+  opt.max_iterations = 100;
+  opt.kind = SolverKind::kDescent;
+  const SolverSummary descent = minimise(obj, a.d, a.t, Bounds{}, opt);
+  opt.kind = SolverKind::kLbfgsb;
+  const SolverSummary lbfgsb = minimise(obj, b.d, b.t, Bounds{}, opt);
+  EXPECT_LT(lbfgsb.final.z, descent.final.z);
+  EXPECT_GE(b.d.minCoeff(), 32.5);
+  EXPECT_LE(b.d.maxCoeff(), 65.0);
+  EXPECT_GE(b.t.minCoeff(), 0.0);
+  // The reported final terms are those of the returned point.
+  obj.hold_means(a.d, a.t);  // any means: compare like with like below
+  EXPECT_NEAR(lbfgsb.final.z, lbfgsb.history.back(), 1e-15);
+}
+
+TEST(Lbfgsb, ConvergedPointHasASmallProjectedGradient) {
+  const test::SmallProblem p = test::small_plane(50, 5, 8);
+  Objective obj = test::make_objective(p);
+  Start s = paper_start(obj);
+  SolverOptions opt;
+  opt.kind = SolverKind::kLbfgsb;
+  opt.max_iterations = 5000;
+  opt.relative_decrease = 1e-12;
+  const SolverSummary sum = minimise(obj, s.d, s.t, Bounds{}, opt);
+  Eigen::VectorXd gd, gt;
+  obj.evaluate(s.d, s.t, &gd, &gt);
+  // Projected gradient relative to the initial gradient scale.
+  Eigen::VectorXd gd0, gt0;
+  Start s0 = paper_start(obj);
+  obj.evaluate(s0.d, s0.t, &gd0, &gt0);
+  double worst = 0;
+  for (Index j = 0; j < gd.size(); ++j) {
+    const bool held_low = s.d[j] <= 32.5 && gd[j] > 0, held_high = s.d[j] >= 65 && gd[j] < 0;
+    if (!held_low && !held_high) worst = std::max(worst, std::abs(gd[j]) * s.d.mean());
+    if (!(s.t[j] <= 0 && gt[j] > 0)) worst = std::max(worst, std::abs(gt[j]) * s.t.mean());
+  }
+  const double scale = std::max(gd0.cwiseAbs().maxCoeff() * 48.75, gt0.cwiseAbs().maxCoeff() * s0.t.mean());
+  EXPECT_LT(worst, 1e-3 * scale) << sum.brief();
+  EXPECT_LT(sum.final.z, 0.5 * sum.initial.z);
+}
+
+TEST(Solver, NamesAndOptions) {
+  EXPECT_EQ(parse_solver("lbfgsb"), SolverKind::kLbfgsb);
+  EXPECT_EQ(parse_solver("descent"), SolverKind::kDescent);
+  EXPECT_EQ(parse_solver("none"), SolverKind::kNone);
+  EXPECT_FALSE(parse_solver("newton"));
+  std::string why;
+  EXPECT_TRUE(SolverOptions{}.validate(&why));
+  SolverOptions bad;
+  bad.window = 0;
+  EXPECT_FALSE(bad.validate(&why));
+  EXPECT_NE(why.find("window"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sprayplan
