@@ -1,0 +1,117 @@
+#pragma once
+// Occlusion by off-screen rendering through EGL (paper §4.2), behind the same OcclusionBackend
+// interface as Embree (visibility.h). Headless: an EGL device display (a hardware device when
+// one exists) or Mesa's surfaceless platform, a desktop OpenGL ≥ 4.3 core context and no window
+// or X server. On machines without a GPU it runs on Mesa's llvmpipe.
+//
+// Method (docs/visibility-egl.md argues each choice): every gun renders the workpiece's depth
+// into its own tile of a large depth-only framebuffer, looking along its axis with a square view
+// just wide enough for all its candidates; only the triangles near that view are drawn (a uniform
+// grid over the triangles). Then each candidate sample is drawn as a one-pixel point that compares
+// its depth with the depth at the 3 × 3 pixel centres around it and writes a verdict into a
+// shader-storage buffer at its pair's index: visible (all nine in front), occluded (none), or
+// ambiguous — an occluder's edge passes within a pixel — in which case the CPU decides that pair
+// exactly against the view's culled triangles. Samples that share a pixel therefore never hide
+// each other (the item buffer's failure mode), rasterisation errors at occluder edges are caught
+// rather than counted, and one read-back of a small flag buffer serves a batch of hundreds of
+// views. The mesh pass carries a slope-scaled depth bias (glPolygonOffset) so that a sample is
+// not hidden by its own surface.
+//
+// Threads: test() of one backend object may be called from one thread at a time (any thread; it
+// makes the backend's own context current for the call and restores the caller's current context
+// afterwards). Separate backend objects, each with its own GL context, may run concurrently in
+// different threads — the intended use is one backend per worker thread. The EGL display is
+// shared by all backends of the process and terminated when the last one is destroyed. Every GL
+// and EGL object is released in the destructor; buffers grow to the largest batch and are reused.
+// The library prints nothing.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "sprayplan/mesh.h"
+#include "sprayplan/visibility.h"
+
+namespace sprayplan {
+
+struct EglOptions {
+  /// Which EGL platform to open. kAuto: an EGL device (EGL_EXT_platform_device; the first
+  /// hardware device, else the first device), falling back to Mesa's surfaceless platform.
+  enum class Platform { kAuto, kDevice, kSurfaceless };
+  Platform platform = Platform::kAuto;
+  /// With kAuto or kDevice: the index into eglQueryDevicesEXT's list to use; -1 chooses as
+  /// kAuto says. An index past the end fails (kEnvironment), it does not fall back.
+  int device_index = -1;
+
+  /// Side of one view's square image, pixels. Sets the accuracy at occluder edges (a pixel is
+  /// about 2·tan(half-angle)·depth / tile_px wide) and the cost per view. Allowed: [16, 1024].
+  /// 64 equals llvmpipe's bin size, so each view is one rasteriser task.
+  int tile_px = 64;
+  /// Side of the square depth framebuffer whose tiles hold one batch of views, pixels; a
+  /// multiple of tile_px. (atlas_px / tile_px)² views share one read-back. Allowed:
+  /// [tile_px, 8192].
+  int atlas_px = 1024;
+  /// Widest view half-angle rendered, degrees. A candidate farther off the axis than this (seen
+  /// from the gun's current position) is decided on the CPU by exact segment tests against the
+  /// nearby triangles instead. Allowed: (0, 75].
+  double max_half_angle_deg = 60;
+  /// Near plane, mm from the gun. The depth is reversed-Z floating point, whose relative
+  /// precision (~1e-7) does not depend on the near plane, so it can sit this close: a gun that has
+  /// just crossed a wall (smoothed directions at an inner corner do that) still sees the wall,
+  /// as the ray casters do. Candidates nearer than 4·near_mm are decided on the CPU.
+  /// Allowed: (0, 10].
+  double near_mm = 1e-3;
+  /// glPolygonOffset(factor, units) on the mesh's depth pass: pushes the surface back by
+  /// factor × its depth slope per pixel plus units × the depth's resolution (2⁻²³ of the
+  /// triangle's largest depth: with reversed Z, units × 1.2e-7 × distance in mm), so that a
+  /// sample is not hidden by its own surface rasterised at a pixel centre beside it. 4 covers
+  /// the 3 × 3 neighbourhood each point inspects (up to 3 pixels of slope). Allowed: factor in
+  /// [0, 64], units in [0, 1e6].
+  double polygon_offset_factor = 4;
+  double polygon_offset_units = 256;
+  /// Cell size of the uniform grid over the triangles used to cull each view, mm; 0 chooses
+  /// twice the mean edge length (bounded so the grid stays under ~2 million cells).
+  /// Allowed: 0 or [0.01, 1e5].
+  double cull_cell_mm = 0;
+
+  /// True when every field is valid; otherwise false, and `error` (if not null) names the bad
+  /// field and why.
+  bool validate(std::string* error) const;
+};
+
+/// Counters of one test() call of an EGL backend (for benchmarks and reports).
+struct EglStats {
+  std::int64_t views = 0;               // guns rendered (guns with a renderable candidate)
+  std::int64_t batches = 0;             // framebuffer fills, each with one read-back
+  std::int64_t triangles_drawn = 0;     // after culling, over all views
+  std::int64_t pairs_rendered = 0;      // candidates drawn as points
+  std::int64_t pairs_refined = 0;       // ... of those, ambiguous (an occluder edge within a pixel): exact test
+  std::int64_t pairs_outside_view = 0;  // candidates too far off the axis or too near: exact test
+  double cull_seconds = 0;              // CPU: view set-up, triangle culling, exact tests outside views
+  double submit_seconds = 0;            // GL calls (llvmpipe transforms and bins triangles here)
+  double wait_seconds = 0;              // waiting for the rasteriser and reading the flags back
+  double refine_seconds = 0;            // exact tests of ambiguous pairs
+  double seconds = 0;                   // the whole call
+};
+
+/// An EGL backend rendering `occluders` (the whole workpiece; copied to the GPU once).
+/// Throws Error(kEnvironment) with one line saying what failed — no EGL display, no suitable
+/// OpenGL context, a missing extension, a shader the driver rejects — when EGL cannot serve.
+/// Expects options that validate() (throws Error(kUsage) with validate's message otherwise).
+std::unique_ptr<OcclusionBackend> make_egl_backend(const Mesh& occluders, const EglOptions& options = {});
+
+/// True when an EGL display with the chosen platform can be opened and initialised (no context
+/// is made); otherwise false and `why` (if not null) says why, in one line. For skipping tests.
+bool egl_display_available(std::string* why = nullptr, const EglOptions& options = {});
+
+/// The renderer a backend made with these options would get, e.g. "OpenGL 4.5 (Core Profile)
+/// Mesa 22.3.6, llvmpipe (LLVM 15.0.6, 256 bits), EGL 1.5 Mesa Project, device 0 of 1
+/// (software)", by opening a context and closing it again; for `sprayplan --version`. Throws as
+/// make_egl_backend does.
+std::string egl_renderer_description(const EglOptions& options = {});
+
+/// The counters of the last test() call of `backend` if it was made by make_egl_backend, else
+/// all zeros.
+EglStats egl_last_stats(const OcclusionBackend& backend);
+
+}  // namespace sprayplan
