@@ -77,3 +77,21 @@ inline Mesh u_channel(double width, double height, double length, double edge) {
 }
 
 }  // namespace sprayplan::test
+
+namespace sprayplan::test {
+
+/// `plate` plus one triangle hovering over it: corners (-15, -15), (15, -15), (0, 15) at
+/// height `height` above z = 0, wound to face +z like the plate. Between guns standing about
+/// 48.75 mm over the plate and the plate, it casts a shadow of a few hundred mm².
+inline Mesh with_overhang(Mesh plate, double height = 20) {
+  const Index v0 = plate.num_vertices();
+  plate.vertices.conservativeResize(v0 + 3, 3);
+  plate.vertices.row(v0) << -15, -15, height;
+  plate.vertices.row(v0 + 1) << 15, -15, height;
+  plate.vertices.row(v0 + 2) << 0, 15, height;
+  plate.faces.conservativeResize(plate.num_faces() + 1, 3);
+  plate.faces.row(plate.num_faces() - 1) << v0, v0 + 1, v0 + 2;
+  return plate;
+}
+
+}  // namespace sprayplan::test
