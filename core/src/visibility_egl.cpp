@@ -19,6 +19,8 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <exception>
 #include <initializer_list>
 #include <chrono>
 #include <cmath>
@@ -27,7 +29,10 @@
 #include <numbers>
 #include <sstream>
 #include <string_view>
+#include <thread>
 #include <vector>
+
+#include <omp.h>
 
 #include "sprayplan/error.h"
 #include "visibility_egl_context.h"
@@ -54,6 +59,8 @@ bool EglOptions::validate(std::string* error) const {
     why << "polygon_offset_units must lie in [0, 1e6], got " << polygon_offset_units;
   else if (!(cull_cell_mm == 0 || (cull_cell_mm >= 0.01 && cull_cell_mm <= 1e5)))
     why << "cull_cell_mm must be 0 (automatic) or lie in [0.01, 1e5] mm, got " << cull_cell_mm;
+  else if (threads < 0 || threads > 64)
+    why << "threads must be 0 (one per OpenMP thread) or lie in [1, 64], got " << threads;
   if (why.str().empty()) return true;
   if (error) *error = why.str();
   return false;
@@ -311,6 +318,7 @@ layout(std430, binding = 1) readonly buffer Pairs { uvec2 pair_sample_view[]; };
 uniform float tolerance_mm;
 flat out int pair;
 flat out ivec4 tile;
+flat out vec2 window;  // the point's exact position in the atlas, pixels
 void main() {
   uvec2 sv = pair_sample_view[gl_VertexID];
   ViewData v = view[sv.y];
@@ -322,27 +330,29 @@ void main() {
   gl_Position = abs(c.x) <= c.w && abs(c.y) <= c.w ? to_atlas(v, c) : vec4(2.0, 2.0, 2.0, 1.0);
   pair = gl_VertexID;
   tile = v.tile;
+  window = vec2(v.tile.xy) + (c.xy / c.w * 0.5 + 0.5) * vec2(v.tile.zw - v.tile.xy + 1);
 }
 )";
 
-// Reversed Z: nearer is greater. The nine pixel centres around the point stand for the places
-// its exact position may be (it lies within half a pixel of its own centre): all nine in front
-// of the occluders is visible, none is occluded, a mix means an occluder's edge runs through
-// the neighbourhood and the CPU decides. Flags: 0 no fragment (the CPU decides), 1 visible,
-// 2 occluded, 3 ambiguous.
+// Reversed Z: nearer is greater. The four pixel centres around the point's exact position
+// stand for it: all four in front of the occluders is visible, none is occluded, a mix means an
+// occluder's edge crosses the square they span (a line through that square always separates
+// its corners, so no edge between the point and its centres goes unnoticed) and the CPU
+// decides. Flags: 0 no fragment (the CPU decides), 1 visible, 2 occluded, 3 ambiguous.
 constexpr const char* kPointFragment = R"(
 layout(binding = 0) uniform sampler2D depth;
 layout(std430, binding = 2) writeonly buffer Flags { uint flag[]; };
 flat in int pair;
 flat in ivec4 tile;
+flat in vec2 window;
 void main() {
-  ivec2 c = ivec2(gl_FragCoord.xy);
+  ivec2 c = ivec2(floor(window - 0.5));
   float z = gl_FragCoord.z;
   int in_front = 0;
-  for (int dy = -1; dy <= 1; ++dy)
-    for (int dx = -1; dx <= 1; ++dx)
+  for (int dy = 0; dy <= 1; ++dy)
+    for (int dx = 0; dx <= 1; ++dx)
       if (z > texelFetch(depth, clamp(c + ivec2(dx, dy), tile.xy, tile.zw), 0).r) ++in_front;
-  flag[pair] = in_front == 9 ? 1u : (in_front == 0 ? 2u : 3u);
+  flag[pair] = in_front == 4 ? 1u : (in_front == 0 ? 2u : 3u);
 }
 )";
 
@@ -461,9 +471,12 @@ struct Slot {
   std::vector<std::uint32_t> flag_data;
 };
 
-class EglBackend final : public OcclusionBackend {
+/// One GL context with its programs, buffers and two batch slots; renders the views of the
+/// guns it takes from a shared cursor. Used by one thread at a time.
+class Renderer {
  public:
-  EglBackend(const Mesh& mesh, const EglOptions& o) : options_(o), context_(o), mesh_(mesh), grid_(mesh_, o.cull_cell_mm) {
+  Renderer(const Mesh& mesh, const TriangleGrid& grid, const EglOptions& o)
+      : options_(o), context_(o), mesh_(mesh), grid_(grid) {
     egl::Context::Current current(context_);
     try {
       create_gl_objects();
@@ -473,7 +486,7 @@ class EglBackend final : public OcclusionBackend {
     }
   }
 
-  ~EglBackend() override {
+  ~Renderer() {
     try {
       egl::Context::Current current(context_);
       destroy_gl_objects();
@@ -481,30 +494,23 @@ class EglBackend final : public OcclusionBackend {
       // The context goes anyway (eglDestroyContext in ~Context frees its objects with it).
     }
   }
-  EglBackend(const EglBackend&) = delete;
-  EglBackend& operator=(const EglBackend&) = delete;
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
 
-  std::string name() const override { return "egl"; }
-  std::string description() const override {
-    std::ostringstream s;
-    s << context_.description() << "; " << options_.tile_px << " px views, " << options_.atlas_px << " px atlas";
-    return s.str();
-  }
-  EglStats last_stats() const {
-    std::lock_guard lock(mutex_);
-    return stats_;
-  }
+  const egl::Context& context() const { return context_; }
+  const EglStats& stats() const { return stats_; }
 
-  void test(const Points& g, const Points& axes, const Points& sp, const PairSet& cand, double tol,
-            std::vector<std::uint8_t>& visible) override {
-    std::lock_guard lock(mutex_);  // one call at a time: the GL state below is the object's own
+  /// Decides the candidates of the guns it takes from `next_gun` until none is left, writing
+  /// visible[p] for their pairs only (so renderers on other threads never touch the same bytes).
+  void run(const Points& g, const Points& axes, const Points& sp, const PairSet& cand, double tol,
+           std::vector<std::uint8_t>& visible, std::atomic<Index>& next_gun) {
     const auto t0 = Clock::now();
     stats_ = {};
-    visible.assign(cand.samples.size(), 0);
     egl::Context::Current current(context_);
     upload_samples(sp);
     tolerance_mm_ = tol;
-    next_gun_ = 0;
+    next_gun_ = &next_gun;
+    exhausted_ = false;
     int active = 0;
     Slot* in_flight = nullptr;
     for (;;) {
@@ -515,12 +521,11 @@ class EglBackend final : public OcclusionBackend {
       if (!slot.views.empty()) submit(slot);
       if (in_flight) collect(*in_flight, g, sp, tol, visible);
       in_flight = slot.views.empty() ? nullptr : &slot;
-      if (next_gun_ >= cand.num_guns()) break;
+      if (exhausted_) break;
       active ^= 1;
     }
     if (in_flight) collect(*in_flight, g, sp, tol, visible);
     check_gl("after rendering");
-
     stats_.seconds = seconds_since(t0);
   }
 
@@ -663,8 +668,12 @@ class EglBackend final : public OcclusionBackend {
     const double margin = tile / (tile - 4);
     const double tan_cap = std::tan(options_.max_half_angle_deg * std::numbers::pi / 180) / margin;
     const double near = options_.near_mm, min_depth = 4 * near;
-    while (next_gun_ < cand.num_guns() && static_cast<int>(slot.views.size()) < tiles * tiles) {
-      const Index j = next_gun_++;
+    while (static_cast<int>(slot.views.size()) < tiles * tiles) {
+      const Index j = next_gun_->fetch_add(1, std::memory_order_relaxed);
+      if (j >= cand.num_guns()) {
+        exhausted_ = true;
+        break;
+      }
       const std::int64_t p0 = cand.offsets[j], p1 = cand.offsets[j + 1];
       if (p0 == p1) continue;
       const Eigen::Vector3d gun = g.row(j).transpose();
@@ -912,9 +921,8 @@ class EglBackend final : public OcclusionBackend {
 
   EglOptions options_;
   egl::Context context_;
-  Mesh mesh_;
-  TriangleGrid grid_;
-  mutable std::mutex mutex_;
+  const Mesh& mesh_;
+  const TriangleGrid& grid_;
   EglStats stats_;
 
   GLuint mesh_program_ = 0, point_program_ = 0, vertex_buffer_ = 0, point_vao_ = 0, point_fbo_ = 0;
@@ -923,13 +931,86 @@ class EglBackend final : public OcclusionBackend {
   std::array<Slot, 2> slots_;
   std::vector<float> sample_data_;
   double tolerance_mm_ = 0;
-  Index next_gun_ = 0;
+  std::atomic<Index>* next_gun_ = nullptr;
+  bool exhausted_ = false;
   static constexpr int kDepthCells = 32;  // image cells per side for drop_hidden_faces
   struct EyeSample {
     double tx, ty, z;  // tangents across the axis, depth along it (mm)
   };
   std::vector<EyeSample> eye_;  // this view's candidates
   std::array<float, kDepthCells * kDepthCells> deepest_;
+};
+
+/// The backend: the mesh and its triangle grid, shared read-only by one renderer (GL context)
+/// per thread of a test() call.
+class EglBackend final : public OcclusionBackend {
+ public:
+  EglBackend(const Mesh& mesh, const EglOptions& o) : options_(o), mesh_(mesh), grid_(mesh_, o.cull_cell_mm) {
+    const int n = o.threads > 0 ? o.threads : std::max(1, omp_get_max_threads());
+    renderers_.reserve(static_cast<size_t>(n));
+    for (int k = 0; k < n; ++k) renderers_.push_back(std::make_unique<Renderer>(mesh_, grid_, o));
+  }
+
+  std::string name() const override { return "egl"; }
+  std::string description() const override {
+    std::ostringstream s;
+    s << renderers_.front()->context().description() << "; " << renderers_.size() << " context"
+      << (renderers_.size() == 1 ? "" : "s") << ", " << options_.tile_px << " px views, " << options_.atlas_px
+      << " px atlas";
+    return s.str();
+  }
+  EglStats last_stats() const {
+    std::lock_guard lock(mutex_);
+    return stats_;
+  }
+
+  void test(const Points& g, const Points& axes, const Points& sp, const PairSet& cand, double tol,
+            std::vector<std::uint8_t>& visible) override {
+    std::lock_guard lock(mutex_);  // one call at a time: each renderer's GL state is its own
+    const auto t0 = Clock::now();
+    visible.assign(cand.samples.size(), 0);
+    std::atomic<Index> next_gun{0};
+    const size_t n = std::min<size_t>(renderers_.size(), static_cast<size_t>(std::max<Index>(1, cand.num_guns() / 64)));
+    std::vector<std::exception_ptr> errors(n);
+    auto work = [&](size_t k) {
+      try {
+        renderers_[k]->run(g, axes, sp, cand, tol, visible, next_gun);
+      } catch (...) {
+        errors[k] = std::current_exception();
+        next_gun = cand.num_guns();  // the others stop at their next batch
+      }
+    };
+    std::vector<std::thread> threads;
+    for (size_t k = 1; k < n; ++k) threads.emplace_back(work, k);
+    work(0);
+    for (auto& t : threads) t.join();
+    for (const auto& e : errors)
+      if (e) std::rethrow_exception(e);
+    stats_ = {};
+    for (size_t k = 0; k < n; ++k) {
+      const EglStats& s = renderers_[k]->stats();
+      stats_.views += s.views;
+      stats_.batches += s.batches;
+      stats_.triangles_drawn += s.triangles_drawn;
+      stats_.pairs_rendered += s.pairs_rendered;
+      stats_.pairs_refined += s.pairs_refined;
+      stats_.pairs_outside_view += s.pairs_outside_view;
+      stats_.cull_seconds += s.cull_seconds;
+      stats_.submit_seconds += s.submit_seconds;
+      stats_.wait_seconds += s.wait_seconds;
+      stats_.refine_seconds += s.refine_seconds;
+    }
+    stats_.contexts = static_cast<int>(n);
+    stats_.seconds = seconds_since(t0);
+  }
+
+ private:
+  EglOptions options_;
+  Mesh mesh_;
+  TriangleGrid grid_;
+  std::vector<std::unique_ptr<Renderer>> renderers_;
+  mutable std::mutex mutex_;
+  EglStats stats_;
 };
 
 }  // namespace

@@ -17,13 +17,14 @@
 // views. The mesh pass carries a slope-scaled depth bias (glPolygonOffset) so that a sample is
 // not hidden by its own surface.
 //
-// Threads: test() of one backend object may be called from one thread at a time (any thread; it
-// makes the backend's own context current for the call and restores the caller's current context
-// afterwards). Separate backend objects, each with its own GL context, may run concurrently in
-// different threads — the intended use is one backend per worker thread. The EGL display is
-// shared by all backends of the process and terminated when the last one is destroyed. Every GL
-// and EGL object is released in the destructor; buffers grow to the largest batch and are reused.
-// The library prints nothing.
+// Threads: a backend owns EglOptions::threads GL contexts (by default one per OpenMP thread); a
+// test() call renders with all of them at once, one thread each, the calling thread included,
+// each context made current only on its thread and only for the call (the caller's current
+// context, if any, is restored). Calls on one backend object are serialised by a mutex, so
+// sharing one backend is safe; separate backends — one per worker thread, with threads = 1 —
+// run concurrently. The EGL display is shared by all backends of the process and terminated
+// when the last one is destroyed. Every GL and EGL object is released in the destructor;
+// buffers grow to the largest batch and are then reused. The library prints nothing.
 
 #include <cstdint>
 #include <memory>
@@ -64,15 +65,28 @@ struct EglOptions {
   /// glPolygonOffset(factor, units) on the mesh's depth pass: pushes the surface back by
   /// factor × its depth slope per pixel plus units × the depth's resolution (2⁻²³ of the
   /// triangle's largest depth: with reversed Z, units × 1.2e-7 × distance in mm), so that a
-  /// sample is not hidden by its own surface rasterised at a pixel centre beside it. 4 covers
-  /// the 3 × 3 neighbourhood each point inspects (up to 3 pixels of slope). Allowed: factor in
-  /// [0, 64], units in [0, 1e6].
-  double polygon_offset_factor = 4;
+  /// sample is not hidden by its own surface rasterised at a pixel centre beside it. Each point
+  /// reads the 2 × 2 pixel centres around it, at most one pixel away along each axis, so 2
+  /// keeps a planar surface in front of its own samples. Less makes more pairs ambiguous (exact
+  /// on the CPU, slower); more hides fewer samples that sit just behind a surface seen at a
+  /// grazing angle (the bias grows with the slope): on the B-pillar 1.5 / 2 / 4 leave 0.085 /
+  /// 0.11 / 0.2 % of the candidates visible that Embree finds occluded, all but a tenth of them
+  /// back-facing or outside the cone at the current distance. Allowed: factor in [0, 64], units
+  /// in [0, 1e6].
+  double polygon_offset_factor = 2;
   double polygon_offset_units = 256;
   /// Cell size of the uniform grid over the triangles used to cull each view, mm; 0 chooses
   /// twice the mean edge length (bounded so the grid stays under ~2 million cells).
   /// Allowed: 0 or [0.01, 1e5].
   double cull_cell_mm = 0;
+  /// GL contexts (and threads) a test() call renders with, each taking guns from a shared
+  /// queue; 0: as many as OpenMP threads (OMP_NUM_THREADS, else the cores), like the Embree
+  /// backend. On llvmpipe each thread's own work — culling, and the vertex processing and
+  /// triangle binning that llvmpipe does in the submitting thread — is most of the cost, so
+  /// contexts scale it with the cores. A worker process with one backend per worker thread sets
+  /// 1. Each context also starts llvmpipe's rasteriser threads (LP_NUM_THREADS, default: the
+  /// cores). Allowed: [0, 64].
+  int threads = 0;
 
   /// True when every field is valid; otherwise false, and `error` (if not null) names the bad
   /// field and why.
@@ -81,17 +95,19 @@ struct EglOptions {
 
 /// Counters of one test() call of an EGL backend (for benchmarks and reports).
 struct EglStats {
+  int contexts = 0;                     // GL contexts (threads) that rendered
   std::int64_t views = 0;               // guns rendered (guns with a renderable candidate)
   std::int64_t batches = 0;             // framebuffer fills, each with one read-back
   std::int64_t triangles_drawn = 0;     // after culling, over all views
   std::int64_t pairs_rendered = 0;      // candidates drawn as points
   std::int64_t pairs_refined = 0;       // ... of those, ambiguous (an occluder edge within a pixel): exact test
   std::int64_t pairs_outside_view = 0;  // candidates too far off the axis or too near: exact test
-  double cull_seconds = 0;              // CPU: view set-up, triangle culling, exact tests outside views
-  double submit_seconds = 0;            // GL calls (llvmpipe transforms and bins triangles here)
-  double wait_seconds = 0;              // waiting for the rasteriser and reading the flags back
-  double refine_seconds = 0;            // exact tests of ambiguous pairs
-  double seconds = 0;                   // the whole call
+  // Seconds summed over the contexts' threads:
+  double cull_seconds = 0;    // view set-up, triangle culling, exact tests outside views
+  double submit_seconds = 0;  // GL calls (llvmpipe transforms and bins triangles here)
+  double wait_seconds = 0;    // waiting for the rasteriser and reading the flags back
+  double refine_seconds = 0;  // exact tests of ambiguous pairs
+  double seconds = 0;         // the whole call, wall clock
 };
 
 /// An EGL backend rendering `occluders` (the whole workpiece; copied to the GPU once).
