@@ -1,29 +1,34 @@
 // Occlusion by off-screen rendering through EGL (paper §4.2); docs/visibility-egl.md argues the
 // method. One batch = one depth-only framebuffer of (atlas/tile)² tiles, one view per tile:
 //   1. CPU: per gun, a square view just wide and deep enough for its candidates, and the
-//      triangles near that view from a uniform grid (llvmpipe transforms and bins every
-//      submitted triangle on the calling thread, so culling is most of the speed).
+//      triangles that can hide one of them, from a uniform grid (llvmpipe transforms and bins
+//      every submitted triangle on the submitting thread, so culling is most of the speed).
 //   2. GL: the culled triangles' depth into the gun's tile (reversed-Z float depth, so the near
-//      plane can sit at a micrometre, with a slope-scaled offset), then the candidates as points
-//      that compare their depth with the 3 × 3 pixels around them and store a verdict in their
-//      pair's slot of a shader-storage buffer: visible (all nine pass), occluded (none does) or
-//      ambiguous (an occluder edge crosses the neighbourhood).
+//      plane can sit at a micrometre, with a slope-scaled offset), then all the batch's
+//      candidates as points in one draw, each comparing its depth with the 2 × 2 pixel centres
+//      around its exact position and storing a verdict in its pair's slot of a shader-storage
+//      buffer: visible (all four in front), occluded (none) or ambiguous (an occluder's edge
+//      crosses the square).
 //   3. One fence and one read-back of the batch's flags; ambiguous pairs are decided exactly on
 //      the CPU against the view's culled triangles. Two sets of buffers alternate, so the CPU
 //      prepares batch k + 1 while batch k rasterises.
+// A backend holds one such renderer (GL context) per thread; they share the triangle grid and
+// take guns from one queue.
 #include "sprayplan/visibility_egl.h"
 
 #define GL_GLEXT_PROTOTYPES
 #include <GL/gl.h>
 #include <GL/glext.h>
 
+#include <omp.h>
+
 #include <algorithm>
 #include <array>
 #include <atomic>
-#include <exception>
-#include <initializer_list>
 #include <chrono>
 #include <cmath>
+#include <exception>
+#include <initializer_list>
 #include <limits>
 #include <mutex>
 #include <numbers>
@@ -31,8 +36,6 @@
 #include <string_view>
 #include <thread>
 #include <vector>
-
-#include <omp.h>
 
 #include "sprayplan/error.h"
 #include "visibility_egl_context.h"
@@ -155,8 +158,6 @@ class TriangleGrid {
     half_diagonal_ = 0.5 * std::sqrt(3.0) * h;
   }
 
-  double cell_mm() const { return cell_; }
-
   /// Appends every face whose bounding sphere meets the frustum. Cells are visited row by
   /// row along x, each row clipped to the frustum's half-spaces first: a long view across a
   /// part spans thousands of cells of its bounding box but few of them lie inside.
@@ -232,7 +233,6 @@ class TriangleGrid {
 
   Index corner(Index f, int c) const { return mesh_.faces(f, c); }
   const Eigen::Vector3d& centre(Index f) const { return centre_[f]; }
-
   double radius(Index f) const { return radius_[f]; }
 
  private:
