@@ -279,5 +279,29 @@ TEST_F(EglVisibility, RepeatedCallsAndConcurrentBackendsGiveTheSameAnswer) {
   EXPECT_EQ(compute_visibility(index, s.base, s.dir, s.d, opt, *first).samples, reference.samples);
 }
 
+TEST_F(EglVisibility, ContextCountAndPlatformDoNotChangeTheAnswer) {
+  const Scene s = make_scene(test::u_channel(30, 60, 60, 3), 4, 6);
+  const VisibilityOptions opt;
+  const SampleIndex index(s.samples.position, s.samples.normal);
+  EglOptions one;
+  one.threads = 1;
+  auto reference_backend = make_egl_backend(s.occluders, one);
+  const PairSet reference = compute_visibility(index, s.base, s.dir, s.d, opt, *reference_backend);
+  EglOptions three;
+  three.threads = 3;
+  three.atlas_px = 256;  // several batches per context
+  EglOptions surfaceless;
+  surfaceless.platform = EglOptions::Platform::kSurfaceless;
+  for (const EglOptions& o : {three, surfaceless}) {
+    auto egl = make_egl_backend(s.occluders, o);
+    const PairSet p = compute_visibility(index, s.base, s.dir, s.d, opt, *egl);
+    EXPECT_EQ(p.offsets, reference.offsets) << egl->description();
+    EXPECT_EQ(p.samples, reference.samples) << egl->description();
+    if (o.threads == 3) {
+      EXPECT_EQ(egl_last_stats(*egl).contexts, 3);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace sprayplan
