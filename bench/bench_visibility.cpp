@@ -2,11 +2,12 @@
 // visibility took 32 s on an ATI Radeon X800 XL): candidate query, Embree occlusion and EGL
 // occlusion timed separately, with guns per second, pairs, agreement and thread counts.
 //
-//   bench_visibility [--strip MM] [--tile PX] [--atlas PX] [--repeat N]
+//   bench_visibility [--strip MM] [--tile PX] [--atlas PX] [--contexts N] [--repeat N]
 //
 // --strip: width of the virtual boundary strip for gun base points (default 0: the workpiece
 // alone, which gives the paper's gun count; the planner's default is the footprint radius,
-// 16.15 mm). Prints figures only; asserts nothing.
+// 16.15 mm). --contexts: EglOptions::threads (default 0: one GL context per OpenMP thread).
+// Prints figures only; asserts nothing.
 #include <omp.h>
 #include <sys/resource.h>
 
@@ -80,8 +81,9 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[k], "--tile")) egl_options.tile_px = std::atoi(argv[k + 1]);
     else if (!std::strcmp(argv[k], "--atlas")) egl_options.atlas_px = std::atoi(argv[k + 1]);
     else if (!std::strcmp(argv[k], "--repeat")) repeat = std::max(1, std::atoi(argv[k + 1]));
+    else if (!std::strcmp(argv[k], "--contexts")) egl_options.threads = std::atoi(argv[k + 1]);
     else {
-      std::fprintf(stderr, "usage: bench_visibility [--strip MM] [--tile PX] [--atlas PX] [--repeat N]\n");
+      std::fprintf(stderr, "usage: bench_visibility [--strip MM] [--tile PX] [--atlas PX] [--contexts N] [--repeat N]\n");
       return 2;
     }
   }
@@ -136,7 +138,7 @@ int main(int argc, char** argv) {
   try {
     egl = make_egl_backend(mesh, egl_options);
   } catch (const Error& e) {
-    std::printf("egl: unavailable: %s\n", e.what());
+    std::printf("egl: not run: %s\n", e.what());
     return 0;
   }
   std::printf("egl: %s (backend made in %.3f s)\n", egl->description().c_str(), since(t0));
