@@ -8,10 +8,10 @@
 // into its own tile of a large depth-only framebuffer, looking along its axis with a square view
 // just wide enough for all its candidates; only the triangles near that view are drawn (a uniform
 // grid over the triangles). Then each candidate sample is drawn as a one-pixel point that compares
-// its depth with the depth at the 3 × 3 pixel centres around it and writes a verdict into a
-// shader-storage buffer at its pair's index: visible (all nine in front), occluded (none), or
-// ambiguous — an occluder's edge passes within a pixel — in which case the CPU decides that pair
-// exactly against the view's culled triangles. Samples that share a pixel therefore never hide
+// its depth with the depth at the 2 × 2 pixel centres around its exact position and writes a
+// verdict into a shader-storage buffer at its pair's index: visible (all four in front),
+// occluded (none), or ambiguous — an occluder's edge passes within a pixel — in which case the
+// CPU decides that pair exactly against the view's culled triangles. Samples that share a pixel therefore never hide
 // each other (the item buffer's failure mode), rasterisation errors at occluder edges are caught
 // rather than counted, and one read-back of a small flag buffer serves a batch of hundreds of
 // views. The mesh pass carries a slope-scaled depth bias (glPolygonOffset) so that a sample is
@@ -44,9 +44,10 @@ struct EglOptions {
   /// kAuto says. An index past the end fails (kEnvironment), it does not fall back.
   int device_index = -1;
 
-  /// Side of one view's square image, pixels. Sets the accuracy at occluder edges (a pixel is
-  /// about 2·tan(half-angle)·depth / tile_px wide) and the cost per view. Allowed: [16, 1024].
-  /// 64 equals llvmpipe's bin size, so each view is one rasteriser task.
+  /// Side of one view's square image, pixels. Pairs within about a pixel of an occluder's edge
+  /// are ambiguous and decided exactly on the CPU, so this sets how many pairs that is (fewer
+  /// with more pixels) against the raster cost per view, not the accuracy. 64 equals llvmpipe's
+  /// bin size, so each view is one rasteriser task. Allowed: [16, 1024].
   int tile_px = 64;
   /// Side of the square depth framebuffer whose tiles hold one batch of views, pixels; a
   /// multiple of tile_px. (atlas_px / tile_px)² views share one read-back. Allowed:
@@ -68,10 +69,10 @@ struct EglOptions {
   /// sample is not hidden by its own surface rasterised at a pixel centre beside it. Each point
   /// reads the 2 × 2 pixel centres around it, at most one pixel away along each axis, so 2
   /// keeps a planar surface in front of its own samples. Less makes more pairs ambiguous (exact
-  /// on the CPU, slower); more hides fewer samples that sit just behind a surface seen at a
-  /// grazing angle (the bias grows with the slope): on the B-pillar 1.5 / 2 / 4 leave 0.085 /
-  /// 0.11 / 0.2 % of the candidates visible that Embree finds occluded, all but a tenth of them
-  /// back-facing or outside the cone at the current distance. Allowed: factor in [0, 64], units
+  /// on the CPU, slower); more lets samples that sit just behind a surface seen at a grazing
+  /// angle come out visible (the bias grows with that surface's slope): on the B-pillar 1.5 / 2
+  /// / 4 leave 0.085 / 0.11 / 0.21 % of the candidates visible that Embree finds occluded, all
+  /// but a tenth of them back-facing or outside the cone at the current distance. Allowed: factor in [0, 64], units
   /// in [0, 1e6].
   double polygon_offset_factor = 2;
   double polygon_offset_units = 256;
