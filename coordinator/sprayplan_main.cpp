@@ -11,6 +11,7 @@
 #include "sprayplan/mesh_io.h"
 #include "sprayplan/outputs.h"
 #include "sprayplan/shapes.h"
+#include "sprayplan/visibility_egl.h"
 
 namespace sprayplan::cli {
 namespace {
@@ -47,7 +48,17 @@ void print_summary(const std::string& dir, const PlanResult& r) {
 int run(int argc, char** argv) {
   CLI::App app{"sprayplan: spray gun configuration covers (Kout & Müller 2009)", "sprayplan"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", std::string("sprayplan ") + SPRAYPLAN_VERSION);
+  app.set_version_flag("--version", [] {
+    // The renderer is what a plant needs to know about --visibility egl: llvmpipe or a GPU.
+    std::string why, egl;
+    if (egl_display_available(&why)) {
+      egl = egl_renderer_description();
+    } else {
+      egl = "unavailable (" + why + ")";
+    }
+    return std::string("sprayplan ") + SPRAYPLAN_VERSION + "\nvisibility: embree (" + embree_description() +
+           "), egl (" + egl + ")";
+  });
 
   std::string workpiece, out_dir, guns_csv, shape, out_file, config;
 

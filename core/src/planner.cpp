@@ -7,6 +7,7 @@
 
 #include "sprayplan/error.h"
 #include "sprayplan/random.h"
+#include "sprayplan/visibility_egl.h"
 
 namespace sprayplan {
 
@@ -200,7 +201,7 @@ HierarchyOptions PlanOptions::hierarchy() const {
 std::unique_ptr<OcclusionBackend> make_occlusion_backend(const std::string& name, const Mesh& occluders) {
   if (name == "embree") return make_embree_backend(occluders);
   if (name == "brute-force") return make_brute_force_backend(occluders);
-  if (name == "egl") throw environment_error("the EGL visibility backend is not part of this build");
+  if (name == "egl") return make_egl_backend(occluders);
   throw usage_error("unknown visibility backend '" + name + "' (embree or egl)");
 }
 

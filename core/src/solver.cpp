@@ -178,7 +178,7 @@ SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, con
   param.max_linesearch = 40;
   LBFGSpp::LBFGSBSolver<double> solver(param);
   double fx = 0;
-  int iterations = 0;
+  int iterations = -1;
   try {
     iterations = solver.minimize(f, x, fx, lb, ub);
     // LBFGSpp stops on a small projected gradient or on the `past`/`delta` decrease test and
@@ -202,7 +202,8 @@ SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, con
   d = dd;
   t = tt;
   s.final = best_terms;
-  s.iterations = std::max(iterations, 0);
+  // After a line-search failure LBFGSpp reports no count: the improvements seen stand for it.
+  if (iterations >= 0) s.iterations = iterations;
   s.seconds = since(t0);
   return s;
 }

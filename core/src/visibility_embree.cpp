@@ -43,10 +43,7 @@ class EmbreeBackend final : public OcclusionBackend {
   EmbreeBackend& operator=(const EmbreeBackend&) = delete;
 
   std::string name() const override { return "embree"; }
-  std::string description() const override {
-    return "Embree " + std::to_string(RTC_VERSION_MAJOR) + "." + std::to_string(RTC_VERSION_MINOR) + "." +
-           std::to_string(RTC_VERSION_PATCH) + " ray casting";
-  }
+  std::string description() const override { return embree_description(); }
 
   void test(const Points& g, const Points&, const Points& sp, const PairSet& cand, double tol,
             std::vector<std::uint8_t>& visible) override {
@@ -88,6 +85,11 @@ class EmbreeBackend final : public OcclusionBackend {
 };
 
 }  // namespace
+
+std::string embree_description() {
+  return "Embree " + std::to_string(RTC_VERSION_MAJOR) + "." + std::to_string(RTC_VERSION_MINOR) + "." +
+         std::to_string(RTC_VERSION_PATCH) + " ray casting";
+}
 
 std::unique_ptr<OcclusionBackend> make_embree_backend(const Mesh& occluders) {
   return std::make_unique<EmbreeBackend>(occluders);

@@ -100,6 +100,8 @@ class OcclusionBackend {
 
 /// Ray casting with Embree 3 against `occluders` (the whole workpiece).
 std::unique_ptr<OcclusionBackend> make_embree_backend(const Mesh& occluders);
+/// "Embree 3.13.5 ray casting": the library version linked.
+std::string embree_description();
 /// Every segment against every triangle in double precision: the test oracle, O(pairs × faces).
 std::unique_ptr<OcclusionBackend> make_brute_force_backend(const Mesh& occluders);
 
