@@ -162,6 +162,19 @@ TEST(Deposition, UserTablesAreResampledAndRenormalised) {
   EXPECT_NEAR(model.efficiency_zeta()[60], 0.9 - 0.8 * 15 / 45, 1e-12);
 }
 
+TEST(Deposition, RebuiltFromItsTablesIsTheSameModel) {
+  DepositionOptions opt;
+  opt.opening_angle_deg = 20;
+  opt.flow_rate_mm3_per_s = 40;
+  const DepositionModel a(opt);
+  const DepositionModel b(a.opening_angle_deg(), a.flow_rate(), a.profile_h_per_sr(), a.efficiency_zeta());
+  const double s[3] = {3, 1, 0}, m[3] = {0, 0.2, 0.98}, g[3] = {0, 0, 50}, ax[3] = {0, 0, -1};
+  double da, db;
+  EXPECT_DOUBLE_EQ(a.influence(s, m, g, ax, &da), b.influence(s, m, g, ax, &db));
+  EXPECT_DOUBLE_EQ(da, db);
+  EXPECT_THROW(DepositionModel(20, 40, std::vector<double>(10, 1.0), a.efficiency_zeta()), Error);
+}
+
 TEST(Deposition, BadTablesFailWithOneClearLine) {
   auto expect_input_error = [](const std::string& profile, const std::string& zeta, const std::string& needle) {
     DepositionOptions opt;

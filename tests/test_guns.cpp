@@ -115,6 +115,15 @@ TEST(GunLevels, DensityHalvesPerLevelAndStripGunsExist) {
       EXPECT_NEAR(g.direction(j, 2), 1.0, 1e-12);
       const bool outside = std::abs(g.base(j, 0)) > 100 || std::abs(g.base(j, 1)) > 100;
       EXPECT_EQ(outside, g.on_strip[j] == 1) << j;
+      // A strip gun belongs to a boundary face of the plane: one with a corner on the boundary.
+      const Index f = g.workpiece_face[j];
+      ASSERT_GE(f, 0);
+      ASSERT_LT(f, plane.num_faces());
+      if (g.on_strip[j]) {
+        double edge = 0;
+        for (int k = 0; k < 3; ++k) edge = std::max(edge, plane.vertices.row(plane.faces(f, k)).head<2>().cwiseAbs().maxCoeff());
+        EXPECT_NEAR(edge, 100.0, 1e-9);
+      }
     }
     EXPECT_NEAR(static_cast<double>(strip) / g.size(), s.strip_area_mm2() / area, 0.03);
   }

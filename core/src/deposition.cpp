@@ -141,6 +141,30 @@ DepositionModel::DepositionModel(const DepositionOptions& opt)
   inv_zeta_step_ = 1.0 / kDeg;
 }
 
+DepositionModel::DepositionModel(double gamma_deg, double flow, std::vector<double> h, std::vector<double> zeta)
+    : gamma_deg_(gamma_deg),
+      gamma_rad_(gamma_deg * kDeg),
+      cos_gamma_(std::cos(gamma_deg * kDeg)),
+      cos2_gamma_(cos_gamma_ * cos_gamma_),
+      flow_(flow),
+      h_(std::move(h)),
+      zeta_(std::move(zeta)) {
+  if (!(gamma_deg > 0 && gamma_deg < 89) || !(flow > 0) || !std::isfinite(flow))
+    throw input_error("deposition model: opening angle " + std::to_string(gamma_deg) + " deg or flow rate " +
+                      std::to_string(flow) + " out of range");
+  if (h_.size() < 256) throw input_error("deposition model: the profile table needs at least 256 entries");
+  if (zeta_.size() != 91) throw input_error("deposition model: the efficiency table needs 91 entries (0..90 deg)");
+  for (double v : h_)
+    if (!(v >= 0) || !std::isfinite(v)) throw input_error("deposition model: profile values must be finite and >= 0");
+  for (double v : zeta_)
+    if (!(v >= 0 && v <= 1)) throw input_error("deposition model: efficiency values must lie in [0, 1]");
+  const double integral = integrate_profile(h_, gamma_rad_);
+  if (!(integral > 0)) throw input_error("deposition model: the profile is zero over the whole cone");
+  for (double& v : h_) v /= integral;
+  inv_h_step_ = static_cast<double>(h_.size() - 1) / gamma_rad_;
+  inv_zeta_step_ = 1.0 / kDeg;
+}
+
 std::vector<double> DepositionModel::profile_theta_deg() const {
   const int k = static_cast<int>(h_.size()) - 1;
   std::vector<double> t(h_.size());

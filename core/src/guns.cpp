@@ -48,11 +48,15 @@ GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double 
   std::vector<Eigen::Vector3d> verts;
   std::vector<Eigen::Vector3d> vdirs;
   std::vector<std::array<Index, 3>> faces;
+  std::vector<Index>& source = s.source_face;
   for (Index v = 0; v < mesh.num_vertices(); ++v) {
     verts.emplace_back(mesh.vertices.row(v));
     vdirs.emplace_back(dirs.row(v));
   }
-  for (Index f = 0; f < mesh.num_faces(); ++f) faces.push_back({mesh.faces(f, 0), mesh.faces(f, 1), mesh.faces(f, 2)});
+  for (Index f = 0; f < mesh.num_faces(); ++f) {
+    faces.push_back({mesh.faces(f, 0), mesh.faces(f, 1), mesh.faces(f, 2)});
+    source.push_back(f);
+  }
 
   if (width > 0 && !topo.boundary_edges.empty()) {
     const Points fn = face_normals(mesh);
@@ -72,9 +76,9 @@ GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double 
       const Eigen::Vector3d n = fn.row(topo.boundary_edge_faces[e]);
       return Eigen::Vector3d((b - a).cross(n).normalized());
     };
-    auto add_vertex = [&](const Eigen::Vector3d& p, Index source) {
+    auto add_vertex = [&](const Eigen::Vector3d& p, Index from) {
       verts.push_back(p);
-      vdirs.push_back(dirs.row(source));
+      vdirs.push_back(dirs.row(from));
       return static_cast<Index>(verts.size() - 1);
     };
     for (const std::vector<Index>& loop : topo.boundary_loops) {
@@ -133,6 +137,8 @@ GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double 
         // The quad lies to the right of a -> b, so it runs b -> a to match the face's winding.
         faces.push_back({loop[j], loop[i], outer[i]});
         faces.push_back({loop[j], outer[i], outer[j]});
+        source.push_back(topo.boundary_edge_faces[edges[i]]);
+        source.push_back(topo.boundary_edge_faces[edges[i]]);
       }
     }
   }
@@ -193,7 +199,11 @@ std::vector<GunLevel> make_gun_levels(const GunSurface& surface, const GunLayout
     g.base = pts.position;
     g.direction = interpolate_directions(surface, pts);
     g.on_strip.resize(static_cast<size_t>(pts.size()));
-    for (Index i = 0; i < pts.size(); ++i) g.on_strip[i] = pts.face[i] >= surface.workpiece_faces ? 1 : 0;
+    g.workpiece_face.resize(static_cast<size_t>(pts.size()));
+    for (Index i = 0; i < pts.size(); ++i) {
+      g.on_strip[i] = pts.face[i] >= surface.workpiece_faces ? 1 : 0;
+      g.workpiece_face[i] = surface.source_face[pts.face[i]];
+    }
   }
   return levels;
 }

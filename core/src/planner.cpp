@@ -68,7 +68,7 @@ void evaluate_points(PlanResult& r, EvaluatedPoints& e, OcclusionBackend& backen
   e.inner = error_stats(e.rel_error, e.interior);
 }
 
-void finish(PlanResult& r, OcclusionBackend& backend, const ProgressFn& progress) {
+void finish_impl(PlanResult& r, OcclusionBackend& backend, const ProgressFn& progress) {
   const PlanOptions& o = r.options;
   double d_lo = o.distance_min_mm, d_hi = o.distance_max_mm;
   if (r.guns.size() > 0) {
@@ -205,14 +205,15 @@ std::unique_ptr<OcclusionBackend> make_occlusion_backend(const std::string& name
   throw usage_error("unknown visibility backend '" + name + "' (embree or egl)");
 }
 
-PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
-  PlanResult r = start(std::move(mesh), o);
-  std::unique_ptr<OcclusionBackend> backend;
+PlanSetup prepare_plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
+  PlanSetup setup;
+  setup.result = start(std::move(mesh), o);
+  PlanResult& r = setup.result;
   {
     Timer timer{r, "visibility set-up"};
-    backend = make_occlusion_backend(o.visibility, r.mesh);
-    r.visibility_backend = backend->name();
-    r.visibility_description = backend->description();
+    setup.backend = make_occlusion_backend(o.visibility, r.mesh);
+    r.visibility_backend = setup.backend->name();
+    r.visibility_description = setup.backend->description();
   }
   notice(progress, "sampling");
   {
@@ -228,7 +229,6 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
     r.strip_area_mm2 = surface.strip_area_mm2();
   }
   notice(progress, "gun levels");
-  std::vector<GunLevel> levels;
   {
     Timer timer{r, "guns"};
     GunLayoutOptions g;
@@ -237,17 +237,25 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
     g.seed = o.seed;
     g.turk.iterations = o.turk_iterations;
     g.finest_only = o.solver == SolverKind::kNone;
-    levels = make_gun_levels(surface, g);
-    for (const GunLevel& l : levels)
+    setup.levels = make_gun_levels(surface, g);
+    for (const GunLevel& l : setup.levels)
       if (l.size() > 0) r.level_sizes.push_back(l.size());
   }
+  return setup;
+}
+
+void finish_plan(PlanResult& r, OcclusionBackend& backend, const ProgressFn& progress) { finish_impl(r, backend, progress); }
+
+PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
+  PlanSetup setup = prepare_plan(std::move(mesh), o, progress);
+  PlanResult& r = setup.result;
   const SampleIndex index(r.samples.points.position, r.samples.points.normal);
   const VisibilityOptions vis = visibility_options(o, o.distance_min_mm, o.distance_max_mm);
   double visibility_seconds = 0;
   const VisibilityFn visibility = [&](const Points& base, const Points& dir, const Eigen::VectorXd& d,
                                       VisibilitySummary* summary) {
     const auto t0 = Clock::now();
-    PairSet p = compute_visibility(index, base, dir, d, vis, *backend, summary);
+    PairSet p = compute_visibility(index, base, dir, d, vis, *setup.backend, summary);
     visibility_seconds += since(t0);
     return p;
   };
@@ -256,15 +264,15 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
     notice(progress, "optimisation");
     r.hierarchy = solve_hierarchy(*r.model, {r.samples.points.position, r.samples.points.normal, r.samples.target_mm,
                                              r.samples.interior, nullptr},
-                                  levels, visibility, o.hierarchy(), progress);
+                                  setup.levels, visibility, o.hierarchy(), progress);
     const double total = since(t0);
     r.timings_s.emplace_back("visibility", visibility_seconds);
     r.timings_s.emplace_back("optimisation", total - visibility_seconds);
   }
   r.guns = r.hierarchy.guns;
-  r.on_strip = levels.back().on_strip;
-  finish(r, *backend, progress);
-  return r;
+  r.on_strip = setup.levels.back().on_strip;
+  finish_impl(r, *setup.backend, progress);
+  return std::move(r);
 }
 
 PlanResult evaluate(Mesh mesh, GunState guns, std::vector<std::uint8_t> on_strip, const PlanOptions& o,
@@ -281,7 +289,7 @@ PlanResult evaluate(Mesh mesh, GunState guns, std::vector<std::uint8_t> on_strip
   r.on_strip = std::move(on_strip);
   r.on_strip.resize(static_cast<size_t>(r.guns.size()), 0);
   r.level_sizes = {r.guns.size()};
-  finish(r, *backend, progress);
+  finish_impl(r, *backend, progress);
   return r;
 }
 

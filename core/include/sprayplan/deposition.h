@@ -34,6 +34,11 @@ class DepositionModel {
   /// The defaults of SPEC §2: H ∝ (1 − (θ/γ)²)² and ζ through (0°, 1), (30°, 1), (60°, 0.6), (90°, 0).
   /// Throws Error(kInput) when a CSV table cannot be read or is invalid.
   explicit DepositionModel(const DepositionOptions& options = {});
+  /// From tables as report.json holds them (H at evenly spaced θ over [0, γ], renormalised
+  /// again; ζ at 1° over [0°, 90°]): how a worker rebuilds the coordinator's model.
+  /// Error(kInput) when a table has the wrong size or values.
+  DepositionModel(double opening_angle_deg, double flow_rate_mm3_per_s, std::vector<double> h_per_sr,
+                  std::vector<double> zeta);
 
   double opening_angle_deg() const { return gamma_deg_; }
   double cos_opening() const { return cos_gamma_; }

@@ -26,6 +26,8 @@ struct GunSurface {
   Index workpiece_faces = 0;  // faces [0, workpiece_faces) belong to the workpiece
   Points vertex_directions;   // #V × 3 unit vectors
   double strip_width_mm = 0;
+  /// For every face, the workpiece face it is or continues (a strip face: its boundary face).
+  std::vector<Index> source_face;
 
   double strip_area_mm2() const;
 };
@@ -43,6 +45,7 @@ struct GunLevel {
   Points base;                      // #N × 3 base points b_j, mm
   Points direction;                 // #N × 3 unit n_j, surface -> gun
   std::vector<std::uint8_t> on_strip;  // #N, 1 where b_j lies on the virtual strip
+  std::vector<Index> workpiece_face;   // #N, the workpiece face b_j lies on or continues
   TurkSummary turk;
 
   Index size() const { return static_cast<Index>(base.rows()); }

@@ -91,6 +91,18 @@ int default_max_iterations(SolverKind kind);
 /// Phase notices ("sampling", "guns", …) reach `progress` with iteration 0.
 PlanResult plan(Mesh mesh, const PlanOptions& options, const ProgressFn& progress = {});
 
+/// The steps of plan(), for callers that solve in their own way (the distributed coordinator).
+struct PlanSetup {
+  PlanResult result;                         // mesh, options, model, samples, timings so far
+  std::vector<GunLevel> levels;              // coarsest first
+  std::unique_ptr<OcclusionBackend> backend;
+};
+/// Samples, gun surface and levels, the occlusion backend.
+PlanSetup prepare_plan(Mesh mesh, const PlanOptions& options, const ProgressFn& progress = {});
+/// With result.guns set: the visibility at the final distances, the coating and statistics at
+/// the samples, on the dense set and at the vertices, and the totals.
+void finish_plan(PlanResult& result, OcclusionBackend& backend, const ProgressFn& progress = {});
+
 /// Simulates a given gun set on the workpiece (`sprayplan evaluate`).
 PlanResult evaluate(Mesh mesh, GunState guns, std::vector<std::uint8_t> on_strip, const PlanOptions& options,
                     const ProgressFn& progress = {});
