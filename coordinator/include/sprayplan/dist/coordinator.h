@@ -1,0 +1,39 @@
+#pragma once
+// The coordinator role (ARCHITECTURE): one job's lifecycle over a transport. Set up samples and
+// gun levels, cut the workpiece into patches with halos, publish the job and the tasks, assign
+// patches to workers (again to another one when a worker's liveliness is lost), collect the
+// results (a duplicate or late one changes nothing), stitch (each gun takes its owner patch's
+// values), run one global descent over all guns and samples to reconcile the boundaries, and
+// finish with the same final statistics as a local run.
+
+#include <string>
+
+#include "sprayplan/dist/transport.h"
+#include "sprayplan/planner.h"
+
+namespace sprayplan::dist {
+
+struct CoordinatorOptions {
+  int patches = 1;
+  int min_workers = 1;           // wait for this many live workers before assigning
+  double worker_wait_s = 60;     // then fail (exit 4) if they have not come
+  double patch_timeout_s = 0;    // reassign a patch whose worker is alive but silent this long; 0: never
+  int global_iterations = 100;   // the final descent over all guns (P > 1)
+  std::string job_id;            // default: derived from the time and process
+  std::string transport_name;    // for the report: "in-process" or "fast-dds"
+  bool validate(std::string* error) const;
+};
+
+class Coordinator {
+ public:
+  Coordinator(CoordinatorTransport& transport, CoordinatorOptions options);
+  /// Runs the whole job; throws Error(kEnvironment) when no worker comes or a patch fails
+  /// everywhere. The result's `distribution` holds the per-patch figures.
+  PlanResult run(Mesh mesh, const PlanOptions& options, const ProgressFn& progress = {});
+
+ private:
+  CoordinatorTransport& transport_;
+  CoordinatorOptions options_;
+};
+
+}  // namespace sprayplan::dist

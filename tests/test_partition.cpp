@@ -1,0 +1,43 @@
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "sprayplan/partition.h"
+#include "sprayplan/error.h"
+#include "sprayplan/shapes.h"
+
+namespace sprayplan {
+namespace {
+
+TEST(Partition, BalancedCompactPatchesOnTheBpillar) {
+  const Mesh mesh = generate_shape(Shape::kBpillar);
+  const MeshTopology topo = build_topology(mesh);
+  for (int parts : {1, 2, 4, 8}) {
+    PartitionSummary sum;
+    const std::vector<Index> part = partition_faces(mesh, topo, {parts, 1}, &sum);
+    ASSERT_EQ(part.size(), static_cast<size_t>(mesh.num_faces()));
+    EXPECT_EQ(std::set<Index>(part.begin(), part.end()).size(), static_cast<size_t>(parts));
+    EXPECT_LT(sum.imbalance, 1.04) << parts;  // METIS's default tolerance is 3 %
+    // Compact: the cut is a few rows of faces, far below the face count.
+    if (parts > 1) {
+      EXPECT_LT(sum.edge_cut, 400 * parts) << parts;
+    }
+    // Deterministic for a seed.
+    EXPECT_EQ(part, partition_faces(mesh, topo, {parts, 1}));
+  }
+}
+
+TEST(Partition, RefusesMorePartsThanFaces) {
+  Mesh tri;
+  tri.vertices.resize(3, 3);
+  tri.vertices << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+  tri.faces.resize(1, 3);
+  tri.faces << 0, 1, 2;
+  EXPECT_THROW(partition_faces(tri, build_topology(tri), {2, 1}), Error);
+  std::string why;
+  EXPECT_FALSE((PartitionOptions{0, 1}.validate(&why)));
+  EXPECT_NE(why.find("parts"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sprayplan

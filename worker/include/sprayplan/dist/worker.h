@@ -1,0 +1,46 @@
+#pragma once
+// The worker role: announce itself, take the patches assigned to it, solve each with core/
+// (visibility of its patch against the whole workpiece, the hierarchy with halo guns free and
+// halo samples in the objective) and publish the result. Shaped like a Fast DDS example app:
+// construct, run() until stop() or the idle limit, destroy.
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+
+#include "sprayplan/dist/transport.h"
+
+namespace sprayplan::dist {
+
+struct WorkerOptions {
+  std::string worker_id;   // unique among the job's workers (default: host:pid)
+  int threads = 0;         // OpenMP threads for this worker's solves; 0: all cores
+  double idle_exit_s = 0;  // leave after this long without an assignment; 0: never
+  double status_period_s = 0.5;
+  bool validate(std::string* error) const;
+};
+
+struct WorkerSummary {
+  int patches_solved = 0;
+  int patches_failed = 0;
+  double busy_s = 0;
+};
+
+class Worker {
+ public:
+  Worker(WorkerTransport& transport, WorkerOptions options);
+  /// Serves assignments until stop() or the idle limit.
+  WorkerSummary run();
+  /// Thread-safe; run() returns after the patch in hand (if any) is done.
+  void stop() { stop_ = true; }
+
+ private:
+  WorkerTransport& transport_;
+  WorkerOptions options_;
+  std::atomic<bool> stop_{false};
+};
+
+/// Solves one patch (what a worker does with an assignment); also used by the tests directly.
+PatchResult solve_patch(const JobDescription& job, const PatchTask& task, const std::string& worker_id, int threads);
+
+}  // namespace sprayplan::dist
