@@ -12,6 +12,10 @@ struct PlanArguments {
   PlanOptions plan;
   std::string solver = "lbfgsb";
   int threads = 0;  // 0: OpenMP's default (all cores)
+  int workers = 0;  // plan: in-process workers (0: a local run unless --patches > 1)
+  int patches = 0;  // plan: patches (0: as many as workers)
+  int overlap = 2;  // patch overlap in visibility hops
+  int global_iterations = 100;  // the reconciling descent over all guns
   bool quiet = false;
 };
 
@@ -19,6 +23,8 @@ struct PlanArguments {
 void add_model_options(CLI::App& app, PlanArguments& args);
 /// Everything `plan` takes beyond the model options.
 void add_solver_options(CLI::App& app, PlanArguments& args);
+/// `--workers N --patches P` of `plan` (the embedded, in-process distribution).
+void add_distribution_options(CLI::App& app, PlanArguments& args);
 /// Resolves the solver name; throws Error(kUsage) naming the bad option.
 void finalise(PlanArguments& args);
 

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "json_config.h"
+#include "sprayplan/dist/coordinator.h"
 #include "plan_options.h"
 #include "progress.h"
 #include "sprayplan/error.h"
@@ -68,6 +69,7 @@ int run(int argc, char** argv) {
   plan->add_option("-o,--output", out_dir, "output folder")->required();
   add_model_options(*plan, plan_args);
   add_solver_options(*plan, plan_args);
+  add_distribution_options(*plan, plan_args);
   plan->add_option("--config", config, "JSON file of options (keys are the long option names)");
 
   PlanArguments eval_args;
@@ -130,7 +132,14 @@ int run(int argc, char** argv) {
   Mesh mesh = load_workpiece(workpiece, args.plan, info.load, args.quiet);
   const ProgressFn report = [&](const ProgressEvent& e) { progress(e); };
   PlanResult result;
-  if (is_plan) {
+  if (is_plan && (args.workers > 0 || args.patches > 1)) {
+    const int workers = std::max(1, args.workers);
+    dist::CoordinatorOptions co;
+    co.patches = args.patches > 0 ? args.patches : workers;
+    co.overlap = args.overlap;
+    co.global_iterations = args.global_iterations;
+    result = dist::run_in_process(std::move(mesh), args.plan, workers, co, report);
+  } else if (is_plan) {
     result = sprayplan::plan(std::move(mesh), args.plan, report);
   } else {
     std::vector<std::uint8_t> strip;

@@ -5,7 +5,8 @@ include(GoogleTest)
 
 file(GLOB SPRAYPLAN_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(sprayplan_tests ${SPRAYPLAN_UNIT_TESTS})
-target_link_libraries(sprayplan_tests PRIVATE sprayplan::core sprayplan::warnings GTest::gtest_main
+target_link_libraries(sprayplan_tests PRIVATE sprayplan::coordinator sprayplan::worker sprayplan::core
+                      sprayplan::warnings GTest::gtest_main
                       OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
 # The command-line tests run the real binary.
 add_dependencies(sprayplan_tests sprayplan)

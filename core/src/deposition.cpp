@@ -160,7 +160,10 @@ DepositionModel::DepositionModel(double gamma_deg, double flow, std::vector<doub
     if (!(v >= 0 && v <= 1)) throw input_error("deposition model: efficiency values must lie in [0, 1]");
   const double integral = integrate_profile(h_, gamma_rad_);
   if (!(integral > 0)) throw input_error("deposition model: the profile is zero over the whole cone");
-  for (double& v : h_) v /= integral;
+  // A table that comes normalised (from another process's model) keeps its bits, so that a
+  // worker computes exactly what the coordinator would.
+  if (std::abs(integral - 1) > 1e-12)
+    for (double& v : h_) v /= integral;
   inv_h_step_ = static_cast<double>(h_.size() - 1) / gamma_rad_;
   inv_zeta_step_ = 1.0 / kDeg;
 }

@@ -14,7 +14,7 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 double max_rel_error(const Eigen::VectorXd& a, const Eigen::VectorXd& s) {
-  return ((a - s).array() / s.array()).abs().maxCoeff();
+  return a.size() ? ((a - s).array() / s.array()).abs().maxCoeff() : 0.0;
 }
 }  // namespace
 
@@ -40,6 +40,56 @@ bool HierarchyOptions::validate(std::string* error) const {
   return false;
 }
 
+WlsOutcome weighted_rounds(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, const std::vector<std::uint8_t>& interior,
+                           Eigen::VectorXd w, const SolverSummary& first, int rounds, const HierarchyOptions& opt,
+                           const Bounds& bounds, const std::function<bool(int, const IterationRecord&)>& report) {
+  const Eigen::VectorXd& S = obj.target();
+  std::vector<std::uint8_t> inner = interior;
+  if (std::find(inner.begin(), inner.end(), 1) == inner.end()) inner.assign(inner.size(), 1);
+  WlsOutcome out;
+  obj.set_weights(w);
+  Eigen::VectorXd a = obj.thickness(d, t);
+  auto interior_errors = [&](WlsRound& r) {
+    const ErrorStats st = error_stats(relative_errors(a, S), inner);
+    r.interior_mean_abs_rel_error = st.mean_abs_rel_error;
+    r.interior_max_abs_rel_error = st.max_abs_rel_error;
+  };
+  WlsRound r0;
+  r0.solve = first;
+  interior_errors(r0);
+  out.rounds.push_back(r0);
+  Eigen::VectorXd best_d = d, best_t = t, best_w = w;
+  double best_max = r0.interior_max_abs_rel_error;
+  for (int round = 1; round <= rounds; ++round) {
+    Eigen::VectorXd raw = (w.array() * (S - a).array().abs()).matrix();
+    const double mean = raw.mean();
+    if (!(mean > 0)) break;  // already exact
+    raw = raw.cwiseMax(opt.wls_weight_min * mean).cwiseMin(opt.wls_weight_max * mean);
+    w = raw / raw.mean();
+    obj.set_weights(w);
+    SolverOptions so = opt.solver;
+    so.max_iterations = opt.wls_max_iterations;
+    so.callback = [&](const IterationRecord& r) { return report ? report(round, r) : true; };
+    WlsRound wr;
+    wr.round = round;
+    wr.solve = minimise(obj, d, t, bounds, so);
+    a = obj.thickness(d, t);
+    interior_errors(wr);
+    out.rounds.push_back(wr);
+    if (wr.interior_max_abs_rel_error < best_max) {
+      best_max = wr.interior_max_abs_rel_error;
+      best_d = d, best_t = t, best_w = w;
+      out.kept_round = round;
+    } else {
+      break;  // "as long as an improvement can be noticed" (§5.2)
+    }
+  }
+  d = best_d, t = best_t;
+  obj.set_weights(best_w);
+  out.weights = std::move(best_w);
+  return out;
+}
+
 void transfer_level(const Points& from_base, const Eigen::VectorXd& from_d, const Eigen::VectorXd& from_t,
                     const Points& to_base, Eigen::VectorXd& to_d, Eigen::VectorXd& to_t, int k) {
   const Neighbourhood nb = nearest_of(from_base, to_base, k);
@@ -57,7 +107,7 @@ void transfer_level(const Points& from_base, const Eigen::VectorXd& from_d, cons
 
 HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& samples,
                                 const std::vector<GunLevel>& levels, const VisibilityFn& visibility,
-                                const HierarchyOptions& opt, const ProgressFn& progress) {
+                                const HierarchyOptions& opt, const ProgressFn& progress, const LevelStart* start) {
   HierarchyResult result;
   const int nlev = static_cast<int>(levels.size());
   const bool solving = opt.solver.kind != SolverKind::kNone;
@@ -67,8 +117,7 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
   Eigen::VectorXd d, t, prev_d, prev_t;
   const Points* prev_base = nullptr;
   const Eigen::VectorXd& S = samples.target_mm;
-  std::vector<std::uint8_t> interior = samples.interior;
-  if (std::find(interior.begin(), interior.end(), 1) == interior.end()) interior.assign(interior.size(), 1);
+  const std::vector<std::uint8_t>& interior = samples.interior;
 
   for (int l = first; l < nlev; ++l) {
     const auto t0 = Clock::now();
@@ -79,11 +128,16 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     rep.spacing_mm = level.spacing_mm;
     rep.guns = n;
     Eigen::VectorXd t_interp;
-    if (!prev_base) {
-      d = Eigen::VectorXd::Constant(n, d_mid);
-    } else {
+    const bool transferred = prev_base || (start && l == first);
+    if (prev_base) {
       transfer_level(*prev_base, prev_d, prev_t, level.base, d, t_interp);
       rep.transfer_scale = static_cast<double>(prev_base->rows()) / std::max<Index>(n, 1);
+    } else if (transferred) {
+      d = start->distance_mm;
+      t_interp = start->time_s;
+      rep.transfer_scale = start->scale;
+    } else {
+      d = Eigen::VectorXd::Constant(n, d_mid);
     }
     const PairSet pairs = visibility(level.base, level.direction, d, &rep.visibility);
     rep.pairs = pairs.size();
@@ -94,7 +148,7 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
       if (progress) progress({phase, l, nlev, round, r.iteration, r.terms.z, max_rel_error(obj.last_thickness(), S)});
       return true;
     };
-    if (!prev_base) {
+    if (!transferred) {
       rep.initial_time_s = obj.best_common_time(d);
       t = Eigen::VectorXd::Constant(n, rep.initial_time_s);
     } else {
@@ -123,45 +177,12 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     }
 
     if (l == nlev - 1) {
-      // Weighted least squares rounds on the finest level.
-      Eigen::VectorXd a = obj.thickness(d, t);
-      auto interior_errors = [&](WlsRound& w) {
-        const ErrorStats st = error_stats(relative_errors(a, S), interior);
-        w.interior_mean_abs_rel_error = st.mean_abs_rel_error;
-        w.interior_max_abs_rel_error = st.max_abs_rel_error;
-      };
-      WlsRound r0;
-      r0.solve = rep.solve;
-      interior_errors(r0);
-      result.wls.push_back(r0);
-      Eigen::VectorXd best_d = d, best_t = t, w = Eigen::VectorXd::Ones(S.size()), best_w = w;
-      double best_max = r0.interior_max_abs_rel_error;
-      for (int round = 1; solving && round <= opt.wls_rounds; ++round) {
-        Eigen::VectorXd raw = (w.array() * (S - a).array().abs()).matrix();
-        const double mean = raw.mean();
-        if (!(mean > 0)) break;  // already exact
-        raw = raw.cwiseMax(opt.wls_weight_min * mean).cwiseMin(opt.wls_weight_max * mean);
-        w = raw / raw.mean();
-        obj.set_weights(w);
-        SolverOptions so = opt.solver;
-        so.max_iterations = opt.wls_max_iterations;
-        so.callback = [&](const IterationRecord& r) { return report("wls", round, r); };
-        WlsRound wr;
-        wr.round = round;
-        wr.solve = minimise(obj, d, t, bounds, so);
-        a = obj.thickness(d, t);
-        interior_errors(wr);
-        result.wls.push_back(wr);
-        if (wr.interior_max_abs_rel_error < best_max) {
-          best_max = wr.interior_max_abs_rel_error;
-          best_d = d, best_t = t, best_w = w;
-          result.kept_round = round;
-        } else {
-          break;  // "as long as an improvement can be noticed" (§5.2)
-        }
-      }
-      d = best_d, t = best_t;
-      result.weights = best_w;
+      WlsOutcome w = weighted_rounds(obj, d, t, interior, Eigen::VectorXd::Ones(S.size()), rep.solve,
+                                     solving ? opt.wls_rounds : 0, opt, bounds,
+                                     [&](int round, const IterationRecord& r) { return report("wls", round, r); });
+      result.wls = std::move(w.rounds);
+      result.kept_round = w.kept_round;
+      result.weights = std::move(w.weights);
     }
     result.pair_evaluations += obj.pair_evaluations();
     rep.seconds = since(t0);

@@ -47,17 +47,20 @@ json summary_json(const SolverSummary& s) {
           {"seconds", s.seconds}};
 }
 
-void write_samples_csv(const std::string& path, const EvaluatedPoints& e) {
+void write_samples_csv(const std::string& path, const EvaluatedPoints& e, const DistributionReport& dist) {
   std::FILE* f = open_for_writing(path);
-  std::fprintf(f, "id,x,y,z,nx,ny,nz,target_mm,thickness_mm,rel_error,interior,boundary_distance_mm\n");
+  const bool patches = !dist.sample_patch.empty();
+  std::fprintf(f, "id,x,y,z,nx,ny,nz,target_mm,thickness_mm,rel_error,interior,boundary_distance_mm%s\n",
+               patches ? ",patch,seam_band" : "");
   for (Index i = 0; i < e.points.size(); ++i) {
     const auto& p = e.points.position;
     const auto& n = e.points.normal;
     const double bd = e.boundary_distance_mm[i];
     std::fprintf(f, "%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,", i, p(i, 0), p(i, 1), p(i, 2),
                  n(i, 0), n(i, 1), n(i, 2), e.target_mm[i], e.thickness_mm[i], e.rel_error[i], e.interior[i]);
-    if (std::isfinite(bd)) std::fprintf(f, "%.17g\n", bd);
-    else std::fprintf(f, "\n");  // farther than R: interior, the distance is not computed
+    if (std::isfinite(bd)) std::fprintf(f, "%.17g", bd);  // empty: farther than R (interior), not computed
+    if (patches) std::fprintf(f, ",%d,%d", dist.sample_patch[i], dist.sample_seam_band[i]);
+    std::fprintf(f, "\n");
   }
   close_checked(f, path);
 }
@@ -197,7 +200,7 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
   std::filesystem::create_directories(dir, ec);
   if (ec) throw environment_error("cannot create output folder '" + dir + "': " + ec.message());
   write_guns_csv(dir + "/guns.csv", r.guns, r.on_strip);
-  write_samples_csv(dir + "/samples.csv", r.samples);
+  write_samples_csv(dir + "/samples.csv", r.samples, r.distribution);
 
   // coating.ply: the colour scale follows the errors (99th percentile of |e| at the vertices),
   // so that a good cover does not come out all white.
@@ -313,6 +316,51 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
   rep["solver"] = {{"levels", levels}, {"wls_rounds", wls}, {"kept_wls_round", r.hierarchy.kept_round},
                    {"pair_evaluations", r.hierarchy.pair_evaluations}};
   rep["parameters"] = parameters_json(r.options);
+  if (r.distribution.patches > 0) {
+    const DistributionReport& dr = r.distribution;
+    json patches = json::array();
+    for (const PatchReport& p : dr.patch)
+      patches.push_back({{"patch", p.patch_id},
+                         {"worker", p.worker},
+                         {"attempts", p.attempts},
+                         {"owned_samples", p.owned_samples},
+                         {"halo_samples", p.halo_samples},
+                         {"owned_guns", p.owned_guns},
+                         {"halo_guns", p.halo_guns},
+                         {"area_mm2", p.area_mm2},
+                         {"pairs", p.pairs},
+                         {"solve_s", p.solve_s},
+                         {"round_trip_s", p.round_trip_s},
+                         {"objective", p.objective},
+                         {"stats_owned", stats_json(p.owned)}});
+    rep["distribution"] = {{"transport", dr.transport},
+                           {"job_id", dr.job_id},
+                           {"patches", dr.patches},
+                           {"workers", dr.workers},
+                           {"partition", {{"method", "METIS k-way, area-weighted dual graph"},
+                                          {"imbalance", dr.partition_imbalance},
+                                          {"edge_cut", dr.partition_edge_cut}}},
+                           {"reassignments", dr.reassignments},
+                           {"duplicate_results", dr.duplicate_results},
+                           {"rejected_messages", dr.rejected_messages},
+                           {"timings_s", {{"setup", dr.setup_s},
+                                          {"decomposition", dr.decomposition_s},
+                                          {"patches", dr.patches_s},
+                                          {"global_descent", dr.global_descent_s}}},
+                           {"global_descent", summary_json(dr.global)},
+                           {"global_wls_rounds", [&] {
+                              json a = json::array();
+                              for (const WlsRound& w : dr.global_wls)
+                                a.push_back({{"round", w.round},
+                                             {"solve", summary_json(w.solve)},
+                                             {"interior_max_abs_rel_error", w.interior_max_abs_rel_error}});
+                              return a;
+                            }()},
+                           {"global_kept_round", dr.global_kept_round},
+                           {"seam_band", stats_json(dr.seam_band)},
+                           {"per_patch", patches}};
+    rep["parameters"]["patches"] = dr.patches;
+  }
   rep["coating_ply"] = {{"color_scale_abs_rel_error", scale}, {"red", "thicker than target"}, {"blue", "thinner than target"}};
   rep["warnings"] = r.warnings;
 

@@ -91,6 +91,18 @@ Eigen::VectorXd boundary_distance(const Mesh& mesh, const MeshTopology& topo, co
   return out;
 }
 
+std::vector<std::uint8_t> near_other_owner(const Points& points, const std::vector<Index>& owner, double radius) {
+  const Index n = static_cast<Index>(points.rows());
+  std::vector<std::uint8_t> band(static_cast<size_t>(n), 0);
+  SpatialHash hash(radius);
+  hash.build(points);
+#pragma omp parallel for schedule(static)
+  for (Index i = 0; i < n; ++i)
+    hash.for_each_within(
+        points.row(i).transpose(), radius, [&](Index j, double) { band[i] |= owner[j] != owner[i] ? 1 : 0; }, nullptr);
+  return band;
+}
+
 std::vector<std::uint8_t> interior_mask(const Eigen::VectorXd& dist, double radius) {
   std::vector<std::uint8_t> m(static_cast<size_t>(dist.size()));
   for (Index i = 0; i < dist.size(); ++i) m[i] = dist[i] > radius ? 1 : 0;

@@ -80,6 +80,12 @@ bool validate(const PatchTask& m, std::string* why, Index sample_count) {
     for (Index j = 0; j < n; ++j)
       if (std::abs(g.direction.row(j).norm() - 1) > 1e-6) return fail(why, at + ": a gun direction is not a unit vector");
   }
+  const Index n0 = static_cast<Index>(m.levels[0].gun_ids.size());
+  if (m.start_distance_mm.size() != m.start_time_s.size() || (m.start_distance_mm.size() != 0 && m.start_distance_mm.size() != n0))
+    return fail(why, at + ": the start values do not match the first level's guns");
+  if (!all_finite(m.start_distance_mm) || !all_finite(m.start_time_s) || !(m.start_scale > 0) || !std::isfinite(m.start_scale) ||
+      (m.start_time_s.size() && m.start_time_s.minCoeff() < 0))
+    return fail(why, at + ": bad start values");
   return true;
 }
 

@@ -91,10 +91,34 @@ struct SampleData {
   const Eigen::VectorXd* background_mm = nullptr;
 };
 
+/// The first level's start when it continues a coarser solve done elsewhere (the coordinator's
+/// global coarse level): the Shepard-transferred distances and (unscaled) times, and c = N/N'.
+struct LevelStart {
+  Eigen::VectorXd distance_mm, time_s;
+  double scale = 1;
+};
+
 /// With options.solver.kind == kNone, only the finest level is set up (the initial cover).
+/// With `start`, levels[0] is treated as a transferred level (scale, global and per-gun
+/// correction, solve) instead of starting from the paper's initialisation.
 HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& samples,
                                 const std::vector<GunLevel>& levels, const VisibilityFn& visibility,
-                                const HierarchyOptions& options, const ProgressFn& progress = {});
+                                const HierarchyOptions& options, const ProgressFn& progress = {},
+                                const LevelStart* start = nullptr);
+
+struct WlsOutcome {
+  std::vector<WlsRound> rounds;  // rounds[0] is `first`, the solve before any reweighting
+  int kept_round = 0;
+  Eigen::VectorXd weights;       // of the kept round (the objective is left holding them)
+};
+
+/// The weighted least squares rounds of SPEC §4 from the solution (d, t) that `first` reached
+/// with weights `w`: w_i ← w_i·|S_i − A_i|, clamped, renormalised, solved again warm-started,
+/// while the interior maximum error improves (at most `rounds`); d, t end at the best round.
+WlsOutcome weighted_rounds(Objective& objective, Eigen::VectorXd& d, Eigen::VectorXd& t,
+                           const std::vector<std::uint8_t>& interior, Eigen::VectorXd w, const SolverSummary& first,
+                           int rounds, const HierarchyOptions& options, const Bounds& bounds,
+                           const std::function<bool(int, const IterationRecord&)>& report = {});
 
 /// Shepard transfer of d and t from one level's guns to another's base points (k nearest).
 void transfer_level(const Points& from_base, const Eigen::VectorXd& from_d, const Eigen::VectorXd& from_t,

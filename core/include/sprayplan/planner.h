@@ -65,6 +65,44 @@ struct EvaluatedPoints {
   std::int64_t pairs = 0;
 };
 
+/// One patch of a distributed run, for report.json.
+struct PatchReport {
+  int patch_id = 0;
+  std::string worker;
+  int attempts = 0;
+  Index owned_samples = 0, halo_samples = 0, owned_guns = 0, halo_guns = 0;
+  double area_mm2 = 0;
+  std::int64_t pairs = 0;
+  double solve_s = 0;          // on the worker
+  double round_trip_s = 0;     // from assignment to result, on the coordinator
+  double objective = 0;        // the patch's own final Z
+  ErrorStats owned;            // final errors over the patch's own samples
+};
+
+/// How a distributed run went (empty for a local run).
+struct DistributionReport {
+  std::string transport;       // "in-process" or "fast-dds"
+  std::string job_id;
+  int patches = 0;
+  int workers = 0;             // that delivered results
+  double partition_imbalance = 1;
+  Index partition_edge_cut = 0;
+  int reassignments = 0;
+  int duplicate_results = 0;
+  std::int64_t rejected_messages = 0;
+  double setup_s = 0, decomposition_s = 0, patches_s = 0, global_descent_s = 0;
+  LevelReport coarse;          // the coarsest level, solved globally by the coordinator
+  SolverSummary global;        // the reconciling descent over all guns
+  std::vector<WlsRound> global_wls;  // the weighted rounds after it (round 0 = the descent)
+  int global_kept_round = 0;
+  std::vector<PatchReport> patch;
+  std::vector<Index> sample_patch;             // owner patch of every sample
+  std::vector<std::uint8_t> sample_seam_band;  // 1 inside the seam band below
+  /// Samples within R of a patch boundary (and farther than R from the workpiece boundary):
+  /// where seams would show.
+  ErrorStats seam_band;
+};
+
 struct PlanResult {
   Mesh mesh;
   MeshTopology topology;
@@ -83,6 +121,7 @@ struct PlanResult {
   double transfer_efficiency = 0;   // deposited / (Q·Σt)
   std::vector<std::pair<std::string, double>> timings_s;  // in phase order
   std::vector<std::string> warnings;
+  DistributionReport distribution;
 };
 
 double default_relative_decrease(SolverKind kind);

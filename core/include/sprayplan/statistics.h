@@ -32,6 +32,10 @@ ErrorStats error_stats(const Eigen::VectorXd& rel_error, const std::vector<std::
 Eigen::VectorXd boundary_distance(const Mesh& mesh, const MeshTopology& topology, const Points& points,
                                   double cap_mm = std::numeric_limits<double>::infinity());
 
+/// 1 where a point of another owner lies within `radius_mm`: the band along the borders
+/// between patches where seams would show. Spatial hash, O(points).
+std::vector<std::uint8_t> near_other_owner(const Points& points, const std::vector<Index>& owner, double radius_mm);
+
 /// 1 where boundary_distance > radius.
 std::vector<std::uint8_t> interior_mask(const Eigen::VectorXd& boundary_distance, double radius_mm);
 

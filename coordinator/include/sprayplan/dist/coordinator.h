@@ -18,7 +18,12 @@ struct CoordinatorOptions {
   int min_workers = 1;           // wait for this many live workers before assigning
   double worker_wait_s = 60;     // then fail (exit 4) if they have not come
   double patch_timeout_s = 0;    // reassign a patch whose worker is alive but silent this long; 0: never
-  int global_iterations = 100;   // the final descent over all guns (P > 1)
+  int global_iterations = 100;   // the final descent over all guns (P > 1), and per weighted round
+  int global_wls_rounds = 1;     // weighted rounds after it, while the interior maximum improves
+  /// Overlap in visibility hops: 1 = the guns that see the patch's samples and the samples its
+  /// guns see; each further hop adds the next ring. Two hops kept the B-pillar's interior
+  /// maximum within 7 % of the single-patch run at 8 patches, one hop did not (docs/distribution.md).
+  int overlap = 2;
   std::string job_id;            // default: derived from the time and process
   std::string transport_name;    // for the report: "in-process" or "fast-dds"
   bool validate(std::string* error) const;
@@ -35,5 +40,12 @@ class Coordinator {
   CoordinatorTransport& transport_;
   CoordinatorOptions options_;
 };
+
+/// `sprayplan plan --workers N --patches P`: the same coordinator and workers, with worker
+/// threads in this process over the in-process transport. Each worker gets cores/N OpenMP
+/// threads (at least one); the coordinator's own phases use all of them.
+/// `coordinator` supplies patches, overlap and the global descent's iterations.
+PlanResult run_in_process(Mesh mesh, const PlanOptions& options, int workers, CoordinatorOptions coordinator,
+                          const ProgressFn& progress = {});
 
 }  // namespace sprayplan::dist

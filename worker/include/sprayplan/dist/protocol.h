@@ -62,6 +62,10 @@ struct PatchTask {
     Index owned_guns = 0;  // [0, owned_guns) are the patch's own
   };
   std::vector<Level> levels;  // coarsest first
+  /// When the coordinator solved a coarser level globally: levels[0]'s transferred start
+  /// (distances, unscaled times, and c = N_coarse/N); empty otherwise (start from t*).
+  Eigen::VectorXd start_distance_mm, start_time_s;
+  double start_scale = 1;
 };
 
 /// The coordinator's choice of worker for a patch; a newer attempt supersedes an older one.

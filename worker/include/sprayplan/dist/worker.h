@@ -5,10 +5,13 @@
 // construct, run() until stop() or the idle limit, destroy.
 
 #include <atomic>
+#include <memory>
 #include <cstdint>
 #include <string>
 
+#include "sprayplan/deposition.h"
 #include "sprayplan/dist/transport.h"
+#include "sprayplan/visibility.h"
 
 namespace sprayplan::dist {
 
@@ -40,7 +43,17 @@ class Worker {
   std::atomic<bool> stop_{false};
 };
 
+/// What a worker keeps per job: the model and the occlusion backend, built once.
+struct JobContext {
+  std::shared_ptr<const JobDescription> job;
+  std::shared_ptr<const DepositionModel> model;
+  std::shared_ptr<OcclusionBackend> backend;
+};
+/// Error(kEnvironment) when the backend cannot start here (e.g. EGL without a display).
+JobContext make_job_context(std::shared_ptr<const JobDescription> job);
+
 /// Solves one patch (what a worker does with an assignment); also used by the tests directly.
-PatchResult solve_patch(const JobDescription& job, const PatchTask& task, const std::string& worker_id, int threads);
+/// Never throws: a failure comes back as a result with ok = false and the reason.
+PatchResult solve_patch(const JobContext& context, const PatchTask& task, const std::string& worker_id);
 
 }  // namespace sprayplan::dist

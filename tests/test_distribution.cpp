@@ -1,0 +1,255 @@
+// The coordinator and workers over the in-process transport: the same code that runs over
+// Fast DDS (tests/test_dds_*.cpp and the multi-process tests).
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "sprayplan/dist/coordinator.h"
+#include "sprayplan/dist/in_process_transport.h"
+#include "sprayplan/dist/worker.h"
+#include "sprayplan/error.h"
+#include "sprayplan/shapes.h"
+
+namespace sprayplan::dist {
+namespace {
+
+PlanOptions small_options() {
+  PlanOptions o;
+  o.sample_spacing_mm = 6;
+  o.gun_spacing_mm = 6;
+  o.levels = 2;
+  o.max_iterations = 60;
+  o.wls_rounds = 1;
+  o.wls_max_iterations = 30;
+  o.dense_factor = 0;
+  o.turk_iterations = 20;
+  return o;
+}
+
+Mesh small_plane() {
+  ShapeOptions so;
+  so.edge_length_mm = 5;
+  Mesh m = generate_shape(Shape::kPlane, so);
+  m.vertices.leftCols(2) *= 0.6;  // 120 × 120 mm
+  return m;
+}
+
+/// Workers on threads over one hub; `kill_first_on_assignment` kills worker 0 when its first
+/// assignment arrives (a SIGKILL in the middle of a patch, as the coordinator sees it).
+struct Cluster {
+  std::shared_ptr<InProcessHub> hub = InProcessHub::create();
+  std::vector<std::unique_ptr<WorkerTransport>> endpoints;
+  std::vector<std::unique_ptr<Worker>> workers;
+  std::vector<std::thread> threads;
+
+  void add_worker(const std::string& id) {
+    endpoints.push_back(hub->worker(id));
+    WorkerOptions wo;
+    wo.worker_id = id;
+    wo.threads = 1;
+    wo.status_period_s = 0.05;
+    workers.push_back(std::make_unique<Worker>(*endpoints.back(), wo));
+    Worker* w = workers.back().get();
+    threads.emplace_back([w] { w->run(); });
+  }
+  ~Cluster() {
+    for (auto& w : workers) w->stop();
+    for (auto& t : threads) t.join();
+  }
+};
+
+/// A coordinator transport that doubles every result and lets a test tamper with them.
+class Meddler final : public CoordinatorTransport {
+ public:
+  explicit Meddler(std::unique_ptr<CoordinatorTransport> inner) : inner_(std::move(inner)) {}
+  void publish_job(const JobDescription& j) override { inner_->publish_job(j); }
+  void publish_task(const PatchTask& t) override { inner_->publish_task(t); }
+  void publish_assignment(const Assignment& a) override {
+    ++assignments;
+    inner_->publish_assignment(a);
+  }
+  void publish_status(const JobStatus& s) override { inner_->publish_status(s); }
+  std::vector<WorkerInfo> workers() override { return inner_->workers(); }
+  std::optional<PatchResult> wait_result(std::chrono::milliseconds timeout) override {
+    if (!pending_.empty()) {
+      PatchResult r = pending_.back();
+      pending_.pop_back();
+      return r;
+    }
+    std::optional<PatchResult> r = inner_->wait_result(timeout);
+    if (r) {
+      PatchResult twin = *r;
+      if (corrupt_first && !corrupted_) {
+        // An answer for the right patch that does not fit it: must be refused, the true one kept.
+        corrupted_ = true;
+        PatchResult bad = *r;
+        bad.gun_ids.pop_back();
+        bad.distance_mm.conservativeResize(bad.distance_mm.size() - 1);
+        bad.time_s.conservativeResize(bad.time_s.size() - 1);
+        pending_.push_back(twin);
+        return bad;
+      }
+      pending_.push_back(twin);  // the same answer again, after it: a duplicate
+    }
+    return r;
+  }
+  void end_job(const std::string& id) override { inner_->end_job(id); }
+  std::int64_t rejected() const override { return inner_->rejected(); }
+  int assignments = 0;
+  bool corrupt_first = false;
+
+ private:
+  std::unique_ptr<CoordinatorTransport> inner_;
+  std::vector<PatchResult> pending_;
+  bool corrupted_ = false;
+};
+
+TEST(Distribution, OnePatchIsTheLocalRun) {
+  const PlanOptions o = small_options();
+  const PlanResult local = plan(small_plane(), o);
+  CoordinatorOptions co;
+  co.patches = 1;
+  const PlanResult dist = run_in_process(small_plane(), o, 1, co);
+  EXPECT_EQ(dist.guns.distance_mm, local.guns.distance_mm);  // bit for bit
+  EXPECT_EQ(dist.guns.time_s, local.guns.time_s);
+  EXPECT_EQ(dist.samples.thickness_mm, local.samples.thickness_mm);
+  EXPECT_EQ(dist.distribution.patches, 1);
+  EXPECT_EQ(dist.distribution.patch.size(), 1u);
+}
+
+TEST(Distribution, QualityDoesNotDependOnTheCut) {
+  const PlanOptions o = small_options();
+  const PlanResult one = plan(small_plane(), o);
+  for (int p : {2, 4}) {
+    CoordinatorOptions co;
+    co.patches = p;
+    const PlanResult r = run_in_process(small_plane(), o, 2, co);
+    const DistributionReport& d = r.distribution;
+    ASSERT_EQ(d.patch.size(), static_cast<size_t>(p));
+    for (const PatchReport& pr : d.patch) {
+      EXPECT_GT(pr.owned_guns, 0);
+      EXPECT_GT(pr.halo_guns, 0);
+      EXPECT_GT(pr.halo_samples, 0);
+    }
+    EXPECT_EQ(d.workers, 2);
+    EXPECT_EQ(d.global.iterations > 0, true);
+    // Small part, few iterations: looser than the B-pillar's 5 % / 10 % (bench/compare_runs.py).
+    EXPECT_LT(r.samples.all.mean_abs_rel_error, 1.15 * one.samples.all.mean_abs_rel_error) << p;
+    EXPECT_LT(r.samples.inner.max_abs_rel_error, 1.5 * one.samples.inner.max_abs_rel_error) << p;
+    // No seam: the single-patch run's errors in the same band are the yardstick.
+    std::vector<std::uint8_t> band = d.sample_seam_band;
+    ASSERT_EQ(band.size(), static_cast<size_t>(one.samples.points.size()));
+    ASSERT_GT(std::count(band.begin(), band.end(), 1), 0);
+    const ErrorStats mine = error_stats(r.samples.rel_error, band), theirs = error_stats(one.samples.rel_error, band);
+    EXPECT_LT(mine.mean_abs_rel_error, 1.2 * theirs.mean_abs_rel_error) << p;
+  }
+}
+
+TEST(Distribution, AKilledWorkersPatchGoesToAnotherAndTheResultIsTheSame) {
+  const PlanOptions o = small_options();
+  CoordinatorOptions co;
+  co.patches = 2;
+  const PlanResult reference = run_in_process(small_plane(), o, 2, co);
+
+  Cluster c;
+  auto side = c.hub->coordinator();
+  // Worker "doomed" is killed as soon as it is handed a patch, before it can answer.
+  std::atomic<bool> stop{false};
+  std::thread assassin([&] {
+    auto probe = c.hub->coordinator();
+    while (!stop) {
+      for (const WorkerInfo& w : probe->workers())
+        if (w.status.worker_id == "doomed" && w.status.state == WorkerState::kBusy) c.hub->kill("doomed");
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  });
+  c.add_worker("doomed");
+  c.add_worker("steady");
+  co.min_workers = 2;
+  co.transport_name = "in-process";
+  const PlanResult r = Coordinator(*side, co).run(small_plane(), o);
+  stop = true;
+  assassin.join();
+  EXPECT_GE(r.distribution.reassignments, 1);
+  for (const PatchReport& p : r.distribution.patch) EXPECT_EQ(p.worker, "steady");
+  // Each patch's solve depends on nothing but the patch: the same cover.
+  EXPECT_EQ(r.guns.distance_mm, reference.guns.distance_mm);
+  EXPECT_EQ(r.guns.time_s, reference.guns.time_s);
+}
+
+TEST(Distribution, DuplicateAndMismatchedResultsChangeNothing) {
+  const PlanOptions o = small_options();
+  CoordinatorOptions co;
+  co.patches = 3;  // the doubled answer to an early patch arrives while others are still open
+  const PlanResult reference = run_in_process(small_plane(), o, 2, co);
+  Cluster c;
+  Meddler meddler(c.hub->coordinator());
+  meddler.corrupt_first = true;
+  c.add_worker("a");
+  c.add_worker("b");
+  co.min_workers = 2;
+  const PlanResult r = Coordinator(meddler, co).run(small_plane(), o);
+  EXPECT_GE(r.distribution.duplicate_results, 1);
+  EXPECT_EQ(r.guns.distance_mm, reference.guns.distance_mm);
+  EXPECT_EQ(r.guns.time_s, reference.guns.time_s);
+  // The mismatched answer was refused and its patch solved again.
+  EXPECT_GE(meddler.assignments, 3);
+}
+
+TEST(Distribution, AWorkerThatComesLateStillGetsWork) {
+  const PlanOptions o = small_options();
+  Cluster c;
+  auto side = c.hub->coordinator();
+  CoordinatorOptions co;
+  co.patches = 2;
+  co.min_workers = 1;
+  co.worker_wait_s = 20;
+  std::thread late([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // after the job and tasks went out
+    c.add_worker("late");
+  });
+  const PlanResult r = Coordinator(*side, co).run(small_plane(), o);
+  late.join();
+  for (const PatchReport& p : r.distribution.patch) EXPECT_EQ(p.worker, "late");
+}
+
+TEST(Distribution, NoWorkerIsAnEnvironmentError) {
+  auto hub = InProcessHub::create();
+  auto side = hub->coordinator();
+  CoordinatorOptions co;
+  co.patches = 2;
+  co.worker_wait_s = 0.5;
+  try {
+    Coordinator(*side, co).run(small_plane(), small_options());
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kEnvironment);
+    EXPECT_NE(std::string(e.what()).find("worker"), std::string::npos);
+  }
+}
+
+TEST(Distribution, MessagesAreValidated) {
+  PatchTask t;
+  t.job_id = "j";
+  std::string why;
+  EXPECT_FALSE(validate(t, &why));  // no levels
+  t.levels.resize(1);
+  t.levels[0].spacing_mm = 5;
+  EXPECT_TRUE(validate(t, &why)) << why;
+  t.sample_ids = {0, 1};
+  EXPECT_FALSE(validate(t, &why));  // arrays of different lengths
+  PatchResult r;
+  r.job_id = "j";
+  r.worker_id = "w";
+  r.gun_ids = {3};
+  r.distance_mm = Eigen::VectorXd::Constant(1, std::nan(""));
+  r.time_s = Eigen::VectorXd::Constant(1, 0.1);
+  EXPECT_FALSE(validate(r, &why));
+  EXPECT_NE(why.find("non-finite"), std::string::npos);
+  r.distance_mm[0] = 50;
+  EXPECT_TRUE(validate(r, &why, 10, 10));
+  EXPECT_FALSE(validate(r, &why, 2, 10));  // gun id out of range
+}
+
+}  // namespace
+}  // namespace sprayplan::dist
