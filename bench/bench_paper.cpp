@@ -131,10 +131,11 @@ int main(int argc, char** argv) {
   // Fig. 3: the work of 100 descent iterations against area, one point per 64 mm².
   {
     std::ofstream csv(dir + "/fig3.csv");
-    csv << "area_mm2,samples,guns,pairs,pair_evaluations,optimisation_s,visibility_s\n";
-    md << "\n## Fig. 3: 100 descent iterations against area (samples and guns at 8 mm: one per 64 mm²)\n\n"
-       << "| area (mm²) | samples | guns | pairs | pair evaluations | per mm² | optimisation (s) | visibility (s) |\n"
-       << "|---|---|---|---|---|---|---|---|\n";
+    csv << "area_mm2,samples,guns,pairs,iterations,evaluations,pair_evaluations,optimisation_s,visibility_s\n";
+    md << "\n## Fig. 3: descent iterations against area (samples and guns at 8 mm: one per 64 mm²)\n\n"
+       << "The work of an iteration is the influence evaluations it makes: pairs × evaluations.\n\n"
+       << "| area (mm²) | samples | guns | pairs | pairs per mm² | iterations | evaluations | pair evaluations per iteration | per iteration and mm² | optimisation (s) | per iteration (ms) | visibility (s) |\n"
+       << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (double area = 10000; area <= 80000; area += 10000) {
       const double side = std::sqrt(area);
       Mesh mesh = generate_shape(Shape::kPlane);
@@ -156,12 +157,14 @@ int main(int argc, char** argv) {
         if (name == "visibility") vis_s = s;
       }
       const auto& lv = r.hierarchy.levels.back();
-      csv << area << ',' << r.samples.points.size() << ',' << r.guns.size() << ',' << lv.pairs << ','
-          << r.hierarchy.pair_evaluations << ',' << opt_s << ',' << vis_s << '\n';
-      char line[256];
-      std::snprintf(line, sizeof line, "| %.0f | %d | %d | %ld | %ld | %.1f | %.3f | %.3f |\n", area, r.samples.points.size(),
-                    r.guns.size(), static_cast<long>(lv.pairs), static_cast<long>(r.hierarchy.pair_evaluations),
-                    r.hierarchy.pair_evaluations / area, opt_s, vis_s);
+      const int its = std::max(1, lv.solve.iterations);
+      const double per_it = static_cast<double>(r.hierarchy.pair_evaluations) / its;
+      csv << area << ',' << r.samples.points.size() << ',' << r.guns.size() << ',' << lv.pairs << ',' << lv.solve.iterations
+          << ',' << lv.solve.evaluations << ',' << r.hierarchy.pair_evaluations << ',' << opt_s << ',' << vis_s << '\n';
+      char line[384];
+      std::snprintf(line, sizeof line, "| %.0f | %d | %d | %ld | %.3f | %d | %d | %.0f | %.2f | %.3f | %.3f | %.3f |\n", area,
+                    r.samples.points.size(), r.guns.size(), static_cast<long>(lv.pairs), lv.pairs / area,
+                    lv.solve.iterations, lv.solve.evaluations, per_it, per_it / area, opt_s, 1e3 * opt_s / its, vis_s);
       md << line;
     }
     std::fprintf(stderr, "fig 3 done\n");

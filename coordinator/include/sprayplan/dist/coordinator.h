@@ -21,9 +21,10 @@ struct CoordinatorOptions {
   int global_iterations = 100;   // the final descent over all guns (P > 1), and per weighted round
   int global_wls_rounds = 1;     // weighted rounds after it, while the interior maximum improves
   /// Overlap in visibility hops: 1 = the guns that see the patch's samples and the samples its
-  /// guns see; each further hop adds the next ring. Two hops kept the B-pillar's interior
-  /// maximum within 7 % of the single-patch run at 8 patches, one hop did not (docs/distribution.md).
-  int overlap = 2;
+  /// guns see; each further hop adds the next ring. At 8 patches on the B-pillar three hops kept
+  /// the maximum error along the patch borders within 10 % of the single-patch run's, two hops
+  /// 27 % (docs/distribution.md).
+  int overlap = 3;
   std::string job_id;            // default: derived from the time and process
   std::string transport_name;    // for the report: "in-process" or "fast-dds"
   bool validate(std::string* error) const;
