@@ -24,3 +24,12 @@ add_library(sprayplan::idl_types ALIAS sprayplan_idl_types)
 target_include_directories(sprayplan_idl_types SYSTEM PUBLIC ${SPRAYPLAN_IDL_OUT})
 target_link_libraries(sprayplan_idl_types PUBLIC fastrtps fastcdr)
 set_target_properties(sprayplan_idl_types PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# sprayplan::dds — the conversion between protocol messages and DDS samples (with validation of
+# every received sample) and the Fast DDS transport.
+add_library(sprayplan_dds dds_convert.cpp)
+add_library(sprayplan::dds ALIAS sprayplan_dds)
+target_include_directories(sprayplan_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(sprayplan_dds PUBLIC sprayplan::idl_types sprayplan::worker fastrtps fastcdr
+                      PRIVATE sprayplan::warnings)
+set_target_properties(sprayplan_dds PROPERTIES POSITION_INDEPENDENT_CODE ON)
