@@ -25,11 +25,20 @@ target_include_directories(sprayplan_idl_types SYSTEM PUBLIC ${SPRAYPLAN_IDL_OUT
 target_link_libraries(sprayplan_idl_types PUBLIC fastrtps fastcdr)
 set_target_properties(sprayplan_idl_types PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+# The built-in localhost profile: deploy/profiles/localhost.xml read into a header in the build
+# tree (configure time; editing the XML re-runs CMake), so a process without --profile looks up
+# no file at run time.
+set(SPRAYPLAN_LOCALHOST_PROFILE ${PROJECT_SOURCE_DIR}/deploy/profiles/localhost.xml)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SPRAYPLAN_LOCALHOST_PROFILE})
+file(READ ${SPRAYPLAN_LOCALHOST_PROFILE} SPRAYPLAN_LOCALHOST_XML)
+configure_file(localhost_profile.h.in ${CMAKE_CURRENT_BINARY_DIR}/embedded/sprayplan/localhost_profile.h @ONLY)
+
 # sprayplan::dds — the conversion between protocol messages and DDS samples (with validation of
 # every received sample) and the Fast DDS transport.
-add_library(sprayplan_dds dds_convert.cpp)
+add_library(sprayplan_dds dds_convert.cpp dds_transport.cpp)
 add_library(sprayplan::dds ALIAS sprayplan_dds)
-target_include_directories(sprayplan_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(sprayplan_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                           PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/embedded)
 target_link_libraries(sprayplan_dds PUBLIC sprayplan::idl_types sprayplan::worker fastrtps fastcdr
                       PRIVATE sprayplan::warnings)
 set_target_properties(sprayplan_dds PROPERTIES POSITION_INDEPENDENT_CODE ON)

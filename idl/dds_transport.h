@@ -1,0 +1,46 @@
+#pragma once
+// The Fast DDS (2.9) implementation of the coordinator/worker transport (worker/include/sprayplan/
+// dist/transport.h). One DomainParticipant per transport object, created and checked in the
+// factory (Fast DDS example shape: entities built in the constructor, released in the
+// destructor); nothing throws out of a DDS listener.
+//
+// Topics (all RELIABLE; types in idl/sprayplan.idl; QoS in dds_transport.cpp and deploy/README.md):
+//   sprayplan/job            JobDescription  key job_id          TRANSIENT_LOCAL, KEEP_LAST 1
+//   sprayplan/task           PatchTask       key job_id+patch_id TRANSIENT_LOCAL, KEEP_LAST 1
+//   sprayplan/assignment     Assignment      key job_id+patch_id TRANSIENT_LOCAL, KEEP_LAST 1
+//   sprayplan/result         PatchResult     key job_id+patch_id TRANSIENT_LOCAL, KEEP_LAST 1 (reader 8)
+//   sprayplan/worker_status  WorkerStatus    key worker_id       TRANSIENT_LOCAL, KEEP_LAST 1, liveliness lease
+//   sprayplan/job_status     JobStatus       key job_id          TRANSIENT_LOCAL, KEEP_LAST 1
+//
+// Profiles: without a profile file the participant uses deploy/profiles/localhost.xml, compiled
+// into the binary at build time and loaded with load_XML_profiles_string() (shared memory plus
+// UDPv4 on 127.0.0.1, unicast discovery, no multicast). A file must define the participant
+// profile "sprayplan_participant" (deploy/profiles/*.xml do). One profile source per process:
+// Fast DDS keeps loaded profiles in a process-wide registry.
+
+#include <memory>
+#include <string>
+
+#include "sprayplan/dist/transport.h"
+
+namespace sprayplan::dist {
+
+struct DdsOptions {
+  int domain_id = 0;         // 0–232; each test and each independent cell uses its own
+  std::string profile_file;  // empty: the built-in localhost profile
+  std::string participant_name;  // shown by DDS tools; default "sprayplan coordinator"/"sprayplan worker <id>"
+  /// Participant lease and status writer liveliness, s; announcements every lease/4. A worker
+  /// that dies without leaving is marked alive = false after about this long.
+  double lease_s = 2.0;
+  bool validate(std::string* error) const;
+};
+
+/// Throws sprayplan::environment_error (exit 4) with one line when the options are invalid, the
+/// profile cannot be loaded, or the participant, a topic or an endpoint cannot be created.
+std::unique_ptr<CoordinatorTransport> make_dds_coordinator_transport(const DdsOptions& options);
+std::unique_ptr<WorkerTransport> make_dds_worker_transport(const DdsOptions& options, const std::string& worker_id);
+
+/// The built-in localhost profile (deploy/profiles/localhost.xml as it was at build time).
+const std::string& dds_localhost_profile_xml();
+
+}  // namespace sprayplan::dist
