@@ -5,12 +5,20 @@ include(GoogleTest)
 
 file(GLOB SPRAYPLAN_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(sprayplan_tests ${SPRAYPLAN_UNIT_TESTS})
-target_link_libraries(sprayplan_tests PRIVATE sprayplan::core sprayplan::warnings GTest::gtest_main
+target_link_libraries(sprayplan_tests PRIVATE sprayplan::core sprayplan::dds sprayplan::warnings GTest::gtest_main
                       OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
 # The command-line tests run the real binary.
 add_dependencies(sprayplan_tests sprayplan)
 target_compile_definitions(sprayplan_tests PRIVATE
   SPRAYPLAN_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+  SPRAYPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   SPRAYPLAN_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   SPRAYPLAN_BINARY="$<TARGET_FILE:sprayplan>")
-gtest_discover_tests(sprayplan_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# The DDS transport tests (DdsTransport.*; DdsHelper.* are their child processes' entry points)
+# run as one entry inside a loopback-only network namespace where `ip netns` is permitted.
+gtest_discover_tests(sprayplan_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+                     TEST_FILTER "-DdsTransport.*:DdsHelper.*")
+add_test(NAME dds_transport_netns
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
+                 --gtest_filter=DdsTransport.*)
+set_tests_properties(dds_transport_netns PROPERTIES TIMEOUT 120)
