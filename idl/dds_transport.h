@@ -12,6 +12,32 @@
 //   sprayplan/worker_status  WorkerStatus    key worker_id       TRANSIENT_LOCAL, KEEP_LAST 1, liveliness lease
 //   sprayplan/job_status     JobStatus       key job_id          TRANSIENT_LOCAL, KEEP_LAST 1
 //
+// Behaviour the Coordinator and Worker can rely on (beyond transport.h):
+// - publish_* block until the sample is serialised and handed to the transports (synchronous
+//   writers; about 3.5 ms per MB: a 20 MB task takes ~0.07–0.15 s). They throw
+//   std::invalid_argument for a message that fails validate() (or an id over 255 bytes) and
+//   sprayplan::environment_error when DDS refuses the write. Nothing is published behind the
+//   caller's back: worker status goes out only when the Worker calls publish_status.
+// - workers(): every worker whose status ever arrived, sorted by id. alive = false when its
+//   status instance is disposed (its transport was destroyed: noticed within milliseconds) or its
+//   writer lost liveliness or was unmatched (process killed, network gone: after about lease_s);
+//   alive again when a status sample from a new writer arrives (a restarted worker).
+// - wait_result() returns nullopt at once when the worker set changed (a worker appeared, its
+//   alive flag or its state changed) since the last workers() or wait_result() call; so the very
+//   first call after workers were discovered returns at once unless workers() was called.
+//   Results are handed out only for jobs this transport published and has not ended; others
+//   (another coordinator's, an ended job's) are ignored without counting as rejected.
+// - Late joiners: a worker created after the job/tasks/assignments were published gets them all
+//   (the last sample per instance); one created after end_job sees job_ended() == true and none
+//   of the job's data. A coordinator created after the workers sees their last status at once.
+// - Worker side: wait_assignment() returns only assignments to this worker; a newer attempt for
+//   the same patch (to anyone) removes a still-queued older one, but one already handed out is
+//   not recalled. The job and task arrive on other topics than the assignment: job()/task() can
+//   be nullptr just after an assignment arrives; poll until they are there or job_ended(). A
+//   worker keeps every task of the jobs it has seen (all patches, not only its own) until the
+//   job ends: memory ≈ the job's total task size.
+// - Samples that fail CDR deserialisation are dropped by Fast DDS itself and not counted.
+//
 // Profiles: without a profile file the participant uses deploy/profiles/localhost.xml, compiled
 // into the binary at build time and loaded with load_XML_profiles_string() (shared memory plus
 // UDPv4 on 127.0.0.1, unicast discovery, no multicast). A file must define the participant
