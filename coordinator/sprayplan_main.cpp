@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <iostream>
 
+#include "dds_commands.h"
+#include "dds_transport.h"
 #include "json_config.h"
 #include "sprayplan/dist/coordinator.h"
 #include "plan_options.h"
@@ -80,6 +82,13 @@ int run(int argc, char** argv) {
   add_model_options(*eval, eval_args);
   eval->add_option("--config", config, "JSON file of options (keys are the long option names)");
 
+  WorkerArguments worker_args;
+  CLI::App* worker = nullptr;
+  add_worker_command(app, worker_args, &worker);
+  CoordinatorArguments coord_args;
+  CLI::App* coord = nullptr;
+  add_coordinator_command(app, coord_args, workpiece, out_dir, config, &coord);
+
   ShapeOptions shape_opt;
   CLI::App* gen = app.add_subcommand("generate", "write one of the procedural workpieces");
   gen->add_option("shape", shape, "plane, cylinder, sphere, saddle, interior-cylinder, interior-sphere, hill, bpillar")
@@ -120,19 +129,41 @@ int run(int argc, char** argv) {
     return 0;
   }
 
-  const bool is_plan = plan->parsed();
-  PlanArguments& args = is_plan ? plan_args : eval_args;
-  if (!config.empty()) apply_json_config(is_plan ? *plan : *eval, config);
+  if (worker->parsed()) return run_worker(worker_args);
+
+  const bool is_plan = plan->parsed(), is_coord = coord->parsed();
+  PlanArguments& args = is_plan ? plan_args : is_coord ? coord_args.plan : eval_args;
+  if (!config.empty()) apply_json_config(is_plan ? *plan : is_coord ? *coord : *eval, config);
   finalise(args);
   Progress progress(!args.quiet && stderr_is_terminal());
   RunInfo info;
-  info.command = is_plan ? "plan" : "evaluate";
+  info.command = is_plan ? "plan" : is_coord ? "coordinator" : "evaluate";
   info.workpiece = workpiece;
   info.command_line = joined(argc, argv);
   Mesh mesh = load_workpiece(workpiece, args.plan, info.load, args.quiet);
   const ProgressFn report = [&](const ProgressEvent& e) { progress(e); };
   PlanResult result;
-  if (is_plan && (args.workers > 0 || args.patches > 1)) {
+  if (is_coord) {
+    dist::DdsOptions dds;
+    dds.domain_id = coord_args.domain;
+    dds.profile_file = coord_args.profile;
+    dds.lease_s = coord_args.lease_s;
+    dds.participant_name = "sprayplan coordinator";
+    std::string why;
+    if (!dds.validate(&why)) throw usage_error(why);
+    auto transport = dist::make_dds_coordinator_transport(dds);
+    dist::CoordinatorOptions co;
+    co.patches = std::max(1, args.patches);
+    co.overlap = args.overlap;
+    co.global_iterations = args.global_iterations;
+    co.min_workers = coord_args.min_workers;
+    co.worker_wait_s = coord_args.worker_wait_s;
+    co.patch_timeout_s = coord_args.patch_timeout_s;
+    co.job_id = coord_args.job_id;
+    co.transport_name = "fast-dds";
+    if (!co.validate(&why)) throw usage_error(why);
+    result = dist::Coordinator(*transport, co).run(std::move(mesh), args.plan, report);
+  } else if (is_plan && (args.workers > 0 || args.patches > 1)) {
     const int workers = std::max(1, args.workers);
     dist::CoordinatorOptions co;
     co.patches = args.patches > 0 ? args.patches : workers;

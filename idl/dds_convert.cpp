@@ -90,6 +90,9 @@ d::PatchTask to_dds(const PatchTask& m) {
   o.background_mm(flat(m.background_mm));
   o.interior(m.interior);
   o.owned_samples(m.owned_samples);
+  o.start_distance_mm(flat(m.start_distance_mm));
+  o.start_time_s(flat(m.start_time_s));
+  o.start_scale(m.start_scale);
   o.levels().reserve(m.levels.size());
   for (const PatchTask::Level& l : m.levels) {
     d::GunLevel g;
@@ -222,6 +225,9 @@ bool from_dds(const d::PatchTask& in, PatchTask* out, std::string* why) {
   unflat(in.background_mm(), &m.background_mm);
   m.interior = in.interior();
   m.owned_samples = in.owned_samples();
+  unflat(in.start_distance_mm(), &m.start_distance_mm);
+  unflat(in.start_time_s(), &m.start_time_s);
+  m.start_scale = in.start_scale();
   m.levels.resize(in.levels().size());
   for (std::size_t l = 0; l < in.levels().size(); ++l) {
     const d::GunLevel& g = in.levels()[l];

@@ -150,6 +150,10 @@ PatchTask make_task(const std::string& job, std::int32_t patch, Index samples, I
     g.owned_guns = n - 1;
     t.levels.push_back(std::move(g));
   }
+  const Index n0 = static_cast<Index>(t.levels[0].gun_ids.size());
+  t.start_distance_mm = Eigen::VectorXd::LinSpaced(n0, 40, 60);
+  t.start_time_s = Eigen::VectorXd::LinSpaced(n0, 0.3, 0.5);
+  t.start_scale = 0.4987;
   return t;
 }
 
@@ -222,6 +226,9 @@ void expect_same(const PatchTask& a, const PatchTask& b) {
   EXPECT_TRUE(a.background_mm == b.background_mm);
   EXPECT_EQ(a.interior, b.interior);
   EXPECT_EQ(a.owned_samples, b.owned_samples);
+  EXPECT_TRUE(a.start_distance_mm == b.start_distance_mm);
+  EXPECT_TRUE(a.start_time_s == b.start_time_s);
+  EXPECT_EQ(a.start_scale, b.start_scale);
   ASSERT_EQ(a.levels.size(), b.levels.size());
   for (size_t l = 0; l < a.levels.size(); ++l) {
     EXPECT_EQ(a.levels[l].spacing_mm, b.levels[l].spacing_mm);

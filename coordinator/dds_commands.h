@@ -1,0 +1,37 @@
+#pragma once
+// `sprayplan worker` and `sprayplan coordinator`: the distributed roles over Fast DDS.
+
+#include <CLI/CLI.hpp>
+#include <string>
+
+#include "plan_options.h"
+
+namespace sprayplan::cli {
+
+struct WorkerArguments {
+  int domain = 0;
+  std::string profile;
+  std::string id;
+  int threads = 0;
+  double idle_exit_s = 0;
+  double lease_s = 2.0;
+  bool quiet = false;
+};
+
+struct CoordinatorArguments {
+  PlanArguments plan;
+  int domain = 0;
+  std::string profile;
+  int min_workers = 1;
+  double worker_wait_s = 60;
+  double patch_timeout_s = 0;
+  std::string job_id;
+  double lease_s = 2.0;
+};
+
+void add_worker_command(CLI::App& app, WorkerArguments& args, CLI::App** command);
+void add_coordinator_command(CLI::App& app, CoordinatorArguments& args, std::string& workpiece, std::string& out_dir,
+                             std::string& config, CLI::App** command);
+int run_worker(const WorkerArguments& args);
+
+}  // namespace sprayplan::cli

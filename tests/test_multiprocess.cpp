@@ -1,0 +1,168 @@
+// Multi-process jobs (issue 5): `sprayplan coordinator` and `sprayplan worker` as separate
+// processes on a private DDS domain, with the built-in localhost-only profile. CTest runs these
+// (MultiProcess.*) as one entry inside a loopback-only network namespace (run_in_netns.sh).
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "cli_runner.h"
+#include "dds_transport.h"
+
+extern char** environ;
+
+namespace sprayplan {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Process {
+  pid_t pid = -1;
+  ~Process() {
+    if (pid > 0) {
+      ::kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    }
+  }
+  /// Exit status, or -1 after `timeout_s` (the process is then killed).
+  int wait(double timeout_s) {
+    const auto t0 = Clock::now();
+    int status = 0;
+    while (std::chrono::duration<double>(Clock::now() - t0).count() < timeout_s) {
+      const pid_t r = waitpid(pid, &status, WNOHANG);
+      if (r == pid) {
+        pid = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return -1;
+  }
+};
+
+/// Starts the sprayplan binary with `args`, its output into `log`.
+std::unique_ptr<Process> start(const std::vector<std::string>& args, const std::string& log) {
+  std::vector<std::string> a{SPRAYPLAN_BINARY};
+  a.insert(a.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& s : a) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  auto p = std::make_unique<Process>();
+  const int rc = posix_spawn(&p->pid, a[0].c_str(), &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) p->pid = -1;
+  return p;
+}
+
+class MultiProcess : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = test::scratch_dir(std::string("mp-") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    ASSERT_EQ(test::run_cli("generate plane --edge-length 5 -o " + dir_ + "/plane.ply", dir_).status, 0);
+  }
+  /// A small job: a 200 mm plate at coarse densities, a few seconds on two cores.
+  std::vector<std::string> job(int patches, const std::string& out) const {
+    return {"--sample-spacing", "6", "--gun-spacing", "6", "--levels", "2", "--max-iterations", "60", "--wls-rounds",
+            "1", "--wls-iterations", "30", "--dense-factor", "0", "--patches", std::to_string(patches), "-o", out, "-q"};
+  }
+  std::unique_ptr<Process> worker(int domain, const std::string& id) const {
+    return start({"worker", "--domain", std::to_string(domain), "--id", id, "--threads", "1", "--idle-exit", "60", "-q"},
+                 dir_ + "/" + id + ".log");
+  }
+  std::unique_ptr<Process> coordinator(int domain, int patches, int min_workers, const std::string& out) const {
+    std::vector<std::string> args{"coordinator", dir_ + "/plane.ply", "--domain", std::to_string(domain), "--min-workers",
+                                  std::to_string(min_workers), "--worker-wait", "60"};
+    const std::vector<std::string> j = job(patches, dir_ + "/" + out);
+    args.insert(args.end(), j.begin(), j.end());
+    return start(args, dir_ + "/" + out + ".log");
+  }
+  /// The same job through the in-process transport, for comparison.
+  std::string in_process(int patches) const {
+    const std::string out = dir_ + "/in-process-" + std::to_string(patches);
+    std::string cmd = "plan " + dir_ + "/plane.ply --workers 2";
+    for (const std::string& s : job(patches, out)) cmd += " " + s;
+    EXPECT_EQ(test::run_cli(cmd, dir_).status, 0);
+    return out;
+  }
+  nlohmann::json report(const std::string& out) const {
+    return nlohmann::json::parse(test::slurp(dir_ + "/" + out + "/report.json"));
+  }
+  std::string dir_;
+};
+
+TEST_F(MultiProcess, CoordinatorAndTwoWorkersFinishAJobLikeTheInProcessRun) {
+  auto w1 = worker(190, "w1");
+  auto w2 = worker(190, "w2");
+  auto c = coordinator(190, 2, 2, "dds");
+  ASSERT_EQ(c->wait(120), 0) << test::slurp(dir_ + "/dds.log");
+  const nlohmann::json r = report("dds");
+  EXPECT_EQ(r["distribution"]["transport"], "fast-dds");
+  EXPECT_EQ(r["distribution"]["workers"], 2);
+  EXPECT_EQ(r["distribution"]["rejected_messages"], 0);
+  // Same code, same numbers: the DDS run and the in-process run give the same cover, digit for
+  // digit (each patch's solve depends only on its task, and every kernel is deterministic).
+  const std::string local = in_process(2);
+  EXPECT_EQ(test::slurp(dir_ + "/dds/guns.csv"), test::slurp(local + "/guns.csv"));
+}
+
+TEST_F(MultiProcess, AWorkerKilledMidJobIsReplacedAndTheCoverIsTheSame) {
+  auto w1 = worker(191, "victim");
+  auto w2 = worker(191, "survivor");
+  auto c = coordinator(191, 4, 2, "dds");
+  // Watch the workers as the coordinator does, and SIGKILL the victim while it solves a patch.
+  dist::DdsOptions o;
+  o.domain_id = 191;
+  o.participant_name = "test observer";
+  auto observer = dist::make_dds_coordinator_transport(o);
+  bool killed = false;
+  const auto t0 = Clock::now();
+  while (!killed && std::chrono::duration<double>(Clock::now() - t0).count() < 60) {
+    for (const dist::WorkerInfo& w : observer->workers())
+      if (w.status.worker_id == "victim" && w.alive && w.status.state == dist::WorkerState::kBusy) {
+        ::kill(w1->pid, SIGKILL);
+        killed = true;
+      }
+    observer->wait_result(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(killed) << "the victim never got a patch";
+  ASSERT_EQ(c->wait(120), 0) << test::slurp(dir_ + "/dds.log");
+  const nlohmann::json r = report("dds");
+  EXPECT_GE(r["distribution"]["reassignments"].get<int>(), 1);
+  for (const auto& p : r["distribution"]["per_patch"]) EXPECT_EQ(p["worker"], "survivor");
+  const std::string local = in_process(4);
+  EXPECT_EQ(test::slurp(dir_ + "/dds/guns.csv"), test::slurp(local + "/guns.csv"));
+  if (std::filesystem::exists("/usr/bin/fastdds")) (void)std::system("fastdds shm clean >/dev/null 2>&1");
+}
+
+TEST_F(MultiProcess, AWorkerStartedAfterTheCoordinatorStillGetsWork) {
+  auto c = coordinator(192, 2, 1, "dds");
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // the job and tasks are out by now
+  auto late = worker(192, "late");
+  ASSERT_EQ(c->wait(120), 0) << test::slurp(dir_ + "/dds.log");
+  const nlohmann::json r = report("dds");
+  for (const auto& p : r["distribution"]["per_patch"]) EXPECT_EQ(p["worker"], "late");
+}
+
+TEST_F(MultiProcess, NoWorkerMeansExitFourWithOneLine) {
+  auto c = start({"coordinator", dir_ + "/plane.ply", "--domain", "193", "--worker-wait", "2", "--patches", "2", "-o",
+                  dir_ + "/none", "-q"},
+                 dir_ + "/none.log");
+  EXPECT_EQ(c->wait(60), 4);
+  const std::string log = test::slurp(dir_ + "/none.log");
+  EXPECT_NE(log.find("worker"), std::string::npos) << log;
+  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 1) << log;
+}
+
+}  // namespace
+}  // namespace sprayplan
