@@ -14,7 +14,9 @@ TEST(Partition, BalancedCompactPatchesOnTheBpillar) {
   const MeshTopology topo = build_topology(mesh);
   for (int parts : {1, 2, 4, 8}) {
     PartitionSummary sum;
-    const std::vector<Index> part = partition_faces(mesh, topo, {parts, 1}, &sum);
+    PartitionOptions po;
+    po.parts = parts;
+    const std::vector<Index> part = partition_faces(mesh, topo, po, &sum);
     ASSERT_EQ(part.size(), static_cast<size_t>(mesh.num_faces()));
     EXPECT_EQ(std::set<Index>(part.begin(), part.end()).size(), static_cast<size_t>(parts));
     EXPECT_LT(sum.imbalance, 1.04) << parts;  // METIS's default tolerance is 3 %
@@ -23,8 +25,24 @@ TEST(Partition, BalancedCompactPatchesOnTheBpillar) {
       EXPECT_LT(sum.edge_cut, 400 * parts) << parts;
     }
     // Deterministic for a seed.
-    EXPECT_EQ(part, partition_faces(mesh, topo, {parts, 1}));
+    EXPECT_EQ(part, partition_faces(mesh, topo, po));
   }
+}
+
+TEST(Partition, BalancesTheGivenWorkInsteadOfArea) {
+  const Mesh mesh = generate_shape(Shape::kPlane);
+  const MeshTopology topo = build_topology(mesh);
+  // Work ten times denser on the left third: the left part must come out smaller in area.
+  PartitionOptions po;
+  po.parts = 2;
+  po.face_work = face_areas(mesh);
+  for (Index f = 0; f < mesh.num_faces(); ++f)
+    if (mesh.corner(f, 0).x() < -33) po.face_work[f] *= 10;
+  PartitionSummary sum;
+  partition_faces(mesh, topo, po, &sum);
+  EXPECT_LT(sum.imbalance, 1.04);
+  const double small = std::min(sum.area_mm2[0], sum.area_mm2[1]);
+  EXPECT_LT(small, 0.4 * 40000);
 }
 
 TEST(Partition, RefusesMorePartsThanFaces) {
@@ -33,9 +51,13 @@ TEST(Partition, RefusesMorePartsThanFaces) {
   tri.vertices << 0, 0, 0, 1, 0, 0, 0, 1, 0;
   tri.faces.resize(1, 3);
   tri.faces << 0, 1, 2;
-  EXPECT_THROW(partition_faces(tri, build_topology(tri), {2, 1}), Error);
+  PartitionOptions two;
+  two.parts = 2;
+  EXPECT_THROW(partition_faces(tri, build_topology(tri), two), Error);
   std::string why;
-  EXPECT_FALSE((PartitionOptions{0, 1}.validate(&why)));
+  PartitionOptions none;
+  none.parts = 0;
+  EXPECT_FALSE(none.validate(&why));
   EXPECT_NE(why.find("parts"), std::string::npos);
 }
 

@@ -153,8 +153,15 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
   }
   const Points g0 = gun_positions(finest.base, finest.direction, bg_d);
 
+  // Balance the patches' work, not just their area: a gun's solve work is its visible pairs
+  // (walls, fillets and the strip have more per mm² than a flat top).
+  PartitionOptions po;
+  po.parts = np;
+  po.face_work = Eigen::VectorXd::Zero(r.mesh.num_faces());
+  for (Index j = 0; j < n; ++j)
+    po.face_work[finest.workpiece_face[j]] += static_cast<double>(finest_pairs.offsets[j + 1] - finest_pairs.offsets[j]);
   PartitionSummary ps;
-  const std::vector<Index> part = partition_faces(r.mesh, r.topology, {np, 1}, &ps);
+  const std::vector<Index> part = partition_faces(r.mesh, r.topology, po, &ps);
   dr.partition_imbalance = ps.imbalance;
   dr.partition_edge_cut = ps.edge_cut;
   std::vector<Index> sample_owner(static_cast<size_t>(m));
@@ -295,7 +302,12 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
   job.settings = settings_of(o, *r.model);
   job.patches = np;
   transport_.publish_job(job);
-  for (const PatchTask& t : tasks) transport_.publish_task(t);
+  dr.job_bytes = payload_bytes(job);
+  for (const PatchTask& t : tasks) {
+    transport_.publish_task(t);
+    dr.patch[t.patch_id].task_bytes = payload_bytes(t);
+  }
+  bool first_assignment = true;
   JobStatus status;
   status.job_id = dr.job_id;
   status.state = JobState::kRunning;
@@ -353,6 +365,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
         s.assigned_at = Clock::now();
         transport_.publish_assignment({dr.job_id, p, s.worker, s.attempt});
         busy.insert(s.worker);
+        if (first_assignment) dr.worker_wait_s = since(t_patches), first_assignment = false;
       }
     }
     std::optional<PatchResult> res = transport_.wait_result(std::chrono::milliseconds(200));
@@ -391,6 +404,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     rep.solve_s = res->total_s;
     rep.round_trip_s = since(s.assigned_at);
     rep.objective = res->objective;
+    rep.result_bytes = payload_bytes(*res);
     contributors.insert(res->worker_id);
     results[res->patch_id] = std::move(*res);
     ++done;

@@ -331,6 +331,8 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                          {"pairs", p.pairs},
                          {"solve_s", p.solve_s},
                          {"round_trip_s", p.round_trip_s},
+                         {"task_bytes", p.task_bytes},
+                         {"result_bytes", p.result_bytes},
                          {"objective", p.objective},
                          {"stats_owned", stats_json(p.owned)}});
     rep["distribution"] = {{"transport", dr.transport},
@@ -346,7 +348,9 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                            {"timings_s", {{"setup", dr.setup_s},
                                           {"decomposition", dr.decomposition_s},
                                           {"patches", dr.patches_s},
-                                          {"global_descent", dr.global_descent_s}}},
+                                          {"global_descent", dr.global_descent_s},
+                                          {"waiting_for_workers", dr.worker_wait_s}}},
+                           {"job_bytes", dr.job_bytes},
                            {"global_descent", summary_json(dr.global)},
                            {"global_wls_rounds", [&] {
                               json a = json::array();

@@ -25,6 +25,12 @@ std::vector<Index> partition_faces(const Mesh& mesh, const MeshTopology& topo, c
     throw usage_error("cannot cut " + std::to_string(nf) + " triangles into " + std::to_string(opt.parts) + " patches");
   std::vector<Index> part(static_cast<size_t>(nf), 0);
   const Eigen::VectorXd area = face_areas(mesh);
+  if (opt.face_work.size() != 0 && opt.face_work.size() != nf)
+    throw usage_error("partition: face_work has " + std::to_string(opt.face_work.size()) + " entries for " +
+                      std::to_string(nf) + " faces");
+  // A little area everywhere keeps faces without work (no gun on them) from being free.
+  const Eigen::VectorXd work =
+      opt.face_work.size() ? Eigen::VectorXd(opt.face_work + 1e-3 * opt.face_work.sum() / area.sum() * area) : area;
   if (opt.parts > 1) {
     // CSR adjacency of the dual graph.
     std::vector<idx_t> xadj(static_cast<size_t>(nf) + 1, 0), adjncy;
@@ -34,10 +40,10 @@ std::vector<Index> partition_faces(const Mesh& mesh, const MeshTopology& topo, c
         if (topo.face_neighbors(f, k) >= 0) adjncy.push_back(topo.face_neighbors(f, k));
       xadj[f + 1] = static_cast<idx_t>(adjncy.size());
     }
-    // Integer weights: area in units of a millionth of the total, at least 1.
-    const double total = area.sum();
+    // Integer weights: work in units of a millionth of the total, at least 1.
+    const double total = work.sum();
     std::vector<idx_t> vwgt(static_cast<size_t>(nf));
-    for (Index f = 0; f < nf; ++f) vwgt[f] = std::max<idx_t>(1, static_cast<idx_t>(std::llround(1e6 * area[f] / total)));
+    for (Index f = 0; f < nf; ++f) vwgt[f] = std::max<idx_t>(1, static_cast<idx_t>(std::llround(1e6 * work[f] / total)));
     idx_t n = nf, ncon = 1, nparts = opt.parts, objval = 0;
     idx_t options[METIS_NOPTIONS];
     METIS_SetDefaultOptions(options);
@@ -53,9 +59,13 @@ std::vector<Index> partition_faces(const Mesh& mesh, const MeshTopology& topo, c
   if (summary) {
     summary->parts = opt.parts;
     summary->area_mm2.assign(static_cast<size_t>(opt.parts), 0.0);
-    for (Index f = 0; f < nf; ++f) summary->area_mm2[part[f]] += area[f];
-    const double mean = area.sum() / opt.parts;
-    summary->imbalance = *std::max_element(summary->area_mm2.begin(), summary->area_mm2.end()) / mean;
+    summary->work.assign(static_cast<size_t>(opt.parts), 0.0);
+    for (Index f = 0; f < nf; ++f) {
+      summary->area_mm2[part[f]] += area[f];
+      summary->work[part[f]] += work[f];
+    }
+    const double mean = work.sum() / opt.parts;
+    summary->imbalance = *std::max_element(summary->work.begin(), summary->work.end()) / mean;
     summary->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   return part;

@@ -198,10 +198,14 @@ HierarchyOptions PlanOptions::hierarchy() const {
   return h;
 }
 
-std::unique_ptr<OcclusionBackend> make_occlusion_backend(const std::string& name, const Mesh& occluders) {
+std::unique_ptr<OcclusionBackend> make_occlusion_backend(const std::string& name, const Mesh& occluders, int threads) {
   if (name == "embree") return make_embree_backend(occluders);
   if (name == "brute-force") return make_brute_force_backend(occluders);
-  if (name == "egl") return make_egl_backend(occluders);
+  if (name == "egl") {
+    EglOptions egl;
+    egl.threads = threads;
+    return make_egl_backend(occluders, egl);
+  }
   throw usage_error("unknown visibility backend '" + name + "' (embree or egl)");
 }
 

@@ -24,6 +24,29 @@ bool ids_ok(const std::vector<Index>& ids, Index bound) {
 
 }  // namespace
 
+std::size_t payload_bytes(const JobDescription& m) {
+  const SolveSettings& s = m.settings;
+  return m.job_id.size() + 8 * static_cast<std::size_t>(m.workpiece.vertices.size()) +
+         4 * static_cast<std::size_t>(m.workpiece.faces.size()) + 8 * (s.profile_h_per_sr.size() + s.efficiency_zeta.size()) +
+         128;
+}
+
+std::size_t payload_bytes(const PatchTask& m) {
+  std::size_t b = m.job_id.size() + 4 * m.sample_ids.size() +
+                  8 * static_cast<std::size_t>(m.sample_position.size() + m.sample_normal.size() + m.target_mm.size() +
+                                               m.background_mm.size() + m.start_distance_mm.size() + m.start_time_s.size()) +
+                  m.interior.size() + 32;
+  for (const PatchTask::Level& l : m.levels)
+    b += 4 * l.gun_ids.size() + 8 * static_cast<std::size_t>(l.base.size() + l.direction.size()) + l.on_strip.size() + 16;
+  return b;
+}
+
+std::size_t payload_bytes(const PatchResult& m) {
+  return m.job_id.size() + m.worker_id.size() + m.error.size() + 4 * (m.gun_ids.size() + m.sample_ids.size()) +
+         8 * static_cast<std::size_t>(m.distance_mm.size() + m.time_s.size() + m.weight.size()) + 4 * m.iterations.size() +
+         64;
+}
+
 bool validate(const JobDescription& m, std::string* why) {
   if (m.protocol_version != kProtocolVersion)
     return fail(why, "job: protocol version " + std::to_string(m.protocol_version) + ", expected " + std::to_string(kProtocolVersion));

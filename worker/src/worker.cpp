@@ -36,12 +36,12 @@ bool WorkerOptions::validate(std::string* error) const {
   return false;
 }
 
-JobContext make_job_context(std::shared_ptr<const JobDescription> job) {
+JobContext make_job_context(std::shared_ptr<const JobDescription> job, int threads) {
   JobContext c;
   const SolveSettings& s = job->settings;
   c.model = std::make_shared<const DepositionModel>(s.opening_angle_deg, s.flow_rate_mm3_per_s, s.profile_h_per_sr,
                                                     s.efficiency_zeta);
-  c.backend = make_occlusion_backend(s.visibility, job->workpiece);
+  c.backend = make_occlusion_backend(s.visibility, job->workpiece, threads);
   c.job = std::move(job);
   return c;
 }
@@ -159,7 +159,7 @@ WorkerSummary Worker::run() {
       auto it = contexts.find(a->job_id);
       if (it == contexts.end()) {
         contexts.clear();  // one job at a time is kept: a finished job's backend goes
-        it = contexts.emplace(a->job_id, make_job_context(job)).first;
+        it = contexts.emplace(a->job_id, make_job_context(job, options_.threads)).first;
       }
       r = solve_patch(it->second, *task, options_.worker_id);
     } catch (const std::exception& e) {

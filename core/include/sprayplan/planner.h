@@ -75,6 +75,7 @@ struct PatchReport {
   std::int64_t pairs = 0;
   double solve_s = 0;          // on the worker
   double round_trip_s = 0;     // from assignment to result, on the coordinator
+  std::size_t task_bytes = 0, result_bytes = 0;  // payload
   double objective = 0;        // the patch's own final Z
   ErrorStats owned;            // final errors over the patch's own samples
 };
@@ -91,6 +92,8 @@ struct DistributionReport {
   int duplicate_results = 0;
   std::int64_t rejected_messages = 0;
   double setup_s = 0, decomposition_s = 0, patches_s = 0, global_descent_s = 0;
+  double worker_wait_s = 0;    // from publishing the tasks to the first assignment (discovery)
+  std::size_t job_bytes = 0;   // the workpiece and settings, once
   LevelReport coarse;          // the coarsest level, solved globally by the coordinator
   SolverSummary global;        // the reconciling descent over all guns
   std::vector<WlsRound> global_wls;  // the weighted rounds after it (round 0 = the descent)
@@ -147,7 +150,8 @@ PlanResult evaluate(Mesh mesh, GunState guns, std::vector<std::uint8_t> on_strip
                     const ProgressFn& progress = {});
 
 /// "embree", "egl" or "brute-force"; Error(kUsage) for another name, Error(kEnvironment) when
-/// the backend cannot start here.
-std::unique_ptr<OcclusionBackend> make_occlusion_backend(const std::string& name, const Mesh& occluders);
+/// the backend cannot start here. `threads` bounds the EGL contexts (0: one per OpenMP thread);
+/// a worker with one thread wants one context, not one per core.
+std::unique_ptr<OcclusionBackend> make_occlusion_backend(const std::string& name, const Mesh& occluders, int threads = 0);
 
 }  // namespace sprayplan

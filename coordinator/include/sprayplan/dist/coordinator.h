@@ -18,8 +18,10 @@ struct CoordinatorOptions {
   int min_workers = 1;           // wait for this many live workers before assigning
   double worker_wait_s = 60;     // then fail (exit 4) if they have not come
   double patch_timeout_s = 0;    // reassign a patch whose worker is alive but silent this long; 0: never
-  int global_iterations = 100;   // the final descent over all guns (P > 1), and per weighted round
-  int global_wls_rounds = 1;     // weighted rounds after it, while the interior maximum improves
+  /// The final descent over all guns (P > 1), and per weighted round. With a three-hop overlap
+  /// the stitched cover is already within 3 % of where 100 iterations end (docs/distribution.md).
+  int global_iterations = 30;
+  int global_wls_rounds = 0;     // weighted rounds after it, while the interior maximum improves
   /// Overlap in visibility hops: 1 = the guns that see the patch's samples and the samples its
   /// guns see; each further hop adds the next ring. At 8 patches on the B-pillar three hops kept
   /// the maximum error along the patch borders within 10 % of the single-patch run's, two hops

@@ -121,6 +121,12 @@ struct JobStatus {
   std::string message;
 };
 
+/// Payload bytes a message carries (its arrays and strings; CDR adds alignment and headers,
+/// a few per cent): the figure the benchmarks report as traffic.
+std::size_t payload_bytes(const JobDescription& m);
+std::size_t payload_bytes(const PatchTask& m);
+std::size_t payload_bytes(const PatchResult& m);
+
 /// Checks a received message (sizes, index ranges, finite numbers, version, job id non-empty).
 /// `gun_count`/`sample_count` bound the indices where known (0: unknown).
 bool validate(const JobDescription& m, std::string* why);

@@ -50,7 +50,8 @@ struct JobContext {
   std::shared_ptr<OcclusionBackend> backend;
 };
 /// Error(kEnvironment) when the backend cannot start here (e.g. EGL without a display).
-JobContext make_job_context(std::shared_ptr<const JobDescription> job);
+/// `threads`: the worker's OpenMP threads (bounds the EGL contexts; 0: all cores).
+JobContext make_job_context(std::shared_ptr<const JobDescription> job, int threads = 0);
 
 /// Solves one patch (what a worker does with an assignment); also used by the tests directly.
 /// Never throws: a failure comes back as a result with ok = false and the reason.
