@@ -53,7 +53,10 @@ Objective::Objective(const DepositionModel& model, const Points& sp, const Point
     for (std::int64_t p = pairs_.offsets[j]; p < pairs_.offsets[j + 1]; ++p) {
       const Index i = pairs_.samples[p];
       const Eigen::Vector3d u = position_.row(i).transpose() - b, mi = normal_.row(i);
-      geometry_[p] = {u.dot(nj), u.squaredNorm(), u.dot(mi), nj.dot(mi)};
+      const double un = u.dot(nj);
+      const Eigen::Vector3d lateral = u - un * nj;
+      geometry_[p] = {static_cast<float>(un), static_cast<float>(lateral.squaredNorm()), static_cast<float>(u.dot(mi)),
+                      static_cast<float>(nj.dot(mi))};
     }
   }
 }
@@ -75,9 +78,10 @@ void Objective::compute_influences(const Eigen::VectorXd& d, bool derivative) co
   for (Index j = 0; j < n; ++j) {
     const double dj = d[j];
     for (std::int64_t p = pairs_.offsets[j]; p < pairs_.offsets[j + 1]; ++p) {
-      const PairGeometry& q = geometry_[p];
-      const double rho2 = q.uu - 2 * dj * q.un + dj * dj;
-      f_[p] = model_.influence_from_products<true>(rho2, dj - q.un, q.um - dj * q.nm, q.nm, derivative ? &fp_[p] : nullptr);
+      const PairGeometry& g = geometry_[p];
+      const double ra = dj - g.un;
+      f_[p] = model_.influence_from_products<true>(g.q + ra * ra, ra, g.um - dj * g.nm, g.nm,
+                                                   derivative ? &fp_[p] : nullptr);
     }
   }
   pair_evaluations_ += pairs_.size();

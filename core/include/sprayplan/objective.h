@@ -101,11 +101,14 @@ class Objective {
   std::vector<double> c_d0_;      // Σ_k w_jk (b_k − b_j)·n_j
   std::vector<double> w_dnormal_; // w_jk (n_k·n_j)
   double s_mean_ = 1, d_mean_ = 1, t_mean_ = 1, cd_ = 0, ct_ = 0;
-  // Per pair, with u = s_i − b_j: u·n_j, u·u, u·m_i, n_j·m_i. Then r = u − d·n_j gives
-  // |r|² = u·u − 2d u·n + d², r·a = d − u·n, r·m = u·m − d n·m: each evaluation is a few
-  // flops per pair on contiguous memory, with no gather of sample points.
+  // Per pair, with u = s_i − b_j: u·n_j, the squared distance q = |u|² − (u·n_j)² from the
+  // gun's axis, u·m_i and n_j·m_i. Then r = u − d·n_j gives |r|² = q + (d − u·n)²,
+  // r·a = d − u·n and r·m = u·m − d n·m: a few flops per pair on contiguous memory, with no
+  // gather of sample points. Single precision (errors ~1e-7 of each term; q kept apart so that
+  // it keeps its relative precision near the axis) halves the bytes each evaluation streams,
+  // which is what limits two workers sharing a machine's memory.
   struct PairGeometry {
-    double un, uu, um, nm;
+    float un, q, um, nm;
   };
   std::vector<PairGeometry> geometry_;
   mutable std::vector<double> f_, fp_;
