@@ -2,7 +2,9 @@
 
 #include <numbers>
 
+#include "sprayplan/coating.h"
 #include "sprayplan/guns.h"
+#include "sprayplan/random.h"
 #include "sprayplan/sampling.h"
 #include "sprayplan/shapes.h"
 #include "sprayplan/visibility.h"
@@ -177,6 +179,29 @@ TEST(Visibility, GunThatSeesNothing) {
   EXPECT_EQ(p.size(), 0);
   EXPECT_EQ(sum.candidates, 0);
   EXPECT_EQ(p.num_guns(), s.base.rows());
+}
+
+TEST(Visibility, TheCurrentConeHoldsEveryPairThatDeposits) {
+  // The finished cover's pair set (cones at the guns' own distances) is a subset of the d_max
+  // set, and the coating from either is the same: the pairs left out deposit nothing.
+  Scene s = make_scene(test::u_channel(30, 60, 100, 3), 3, 6);
+  Random rng(9);
+  for (Index j = 0; j < s.d.size(); ++j) s.d[j] = 32.5 + 32.5 * rng.uniform();
+  const SampleIndex index(s.samples.position, s.samples.normal);
+  auto embree = make_embree_backend(s.mesh);
+  VisibilityOptions wide, exact;
+  exact.at_current_distance = true;
+  VisibilitySummary sw, se;
+  const PairSet pw = compute_visibility(index, s.base, s.dir, s.d, wide, *embree, &sw);
+  const PairSet pe = compute_visibility(index, s.base, s.dir, s.d, exact, *embree, &se);
+  EXPECT_LT(se.candidates, sw.candidates);
+  for (Index j = 0; j < pe.num_guns(); ++j)
+    EXPECT_TRUE(std::includes(pw.samples.begin() + pw.offsets[j], pw.samples.begin() + pw.offsets[j + 1],
+                              pe.samples.begin() + pe.offsets[j], pe.samples.begin() + pe.offsets[j + 1]));
+  const DepositionModel model;
+  const GunState guns{s.base, s.dir, s.d, Eigen::VectorXd::Constant(s.d.size(), 0.4)};
+  EXPECT_EQ(simulate_thickness(model, s.samples.position, s.samples.normal, guns, pw),
+            simulate_thickness(model, s.samples.position, s.samples.normal, guns, pe));
 }
 
 TEST(Visibility, TransposeListsEveryPairOnce) {

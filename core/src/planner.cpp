@@ -76,7 +76,8 @@ void finish_impl(PlanResult& r, OcclusionBackend& backend, const ProgressFn& pro
     d_lo = std::min(d_lo, r.guns.distance_mm.minCoeff());
     d_hi = std::max(d_hi, r.guns.distance_mm.maxCoeff());
   }
-  const VisibilityOptions vis = visibility_options(o, std::max(d_lo, 1e-3), d_hi);
+  VisibilityOptions vis = visibility_options(o, std::max(d_lo, 1e-3), d_hi);
+  vis.at_current_distance = true;  // the pair set of the finished cover, nothing more
   notice(progress, "final visibility and statistics");
   {
     Timer timer{r, "final visibility and simulation"};
@@ -87,7 +88,7 @@ void finish_impl(PlanResult& r, OcclusionBackend& backend, const ProgressFn& pro
     Timer timer{r, "dense evaluation"};
     // A few repulsion rounds are enough here: the set measures between the samples, and its
     // evenness does not enter any sum the solver saw.
-    r.dense = make_point_set(r, o.sample_spacing_mm / o.dense_factor, kDenseStream, 5);
+    r.dense = make_point_set(r, o.sample_spacing_mm / o.dense_factor, kDenseStream, 2);
     evaluate_points(r, r.dense, backend, vis);
   }
   {

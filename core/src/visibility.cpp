@@ -142,8 +142,9 @@ PairSet compute_visibility(const SampleIndex& samples, const Points& base, const
   std::vector<std::vector<Index>> lists(static_cast<size_t>(n));
 #pragma omp parallel for schedule(dynamic, 64)
   for (Index j = 0; j < n; ++j)
-    samples.cone_candidates(base.row(j).transpose(), dir.row(j).transpose(), opt.distance_min_mm,
-                            opt.distance_max_mm, cos_gamma, lists[j]);
+    samples.cone_candidates(base.row(j).transpose(), dir.row(j).transpose(),
+                            opt.at_current_distance ? distance[j] : opt.distance_min_mm,
+                            opt.at_current_distance ? distance[j] : opt.distance_max_mm, cos_gamma, lists[j]);
   PairSet cand;
   cand.offsets.assign(static_cast<size_t>(n) + 1, 0);
   for (Index j = 0; j < n; ++j) cand.offsets[j + 1] = cand.offsets[j] + static_cast<std::int64_t>(lists[j].size());

@@ -45,6 +45,10 @@ struct VisibilityOptions {
   double distance_max_mm = 65;
   double opening_angle_deg = 18.33;
   double hit_tolerance_mm = 1e-3;  // a hit this close to the sample is the sample's own surface
+  /// Candidates from each gun's cone at its current distance only, not the d_max cone: the
+  /// exact pair set of SPEC §2 at these distances, for evaluating a finished cover (it then
+  /// holds no pair that a moving gun could need).
+  bool at_current_distance = false;
 
   bool validate(std::string* error) const;
 };
