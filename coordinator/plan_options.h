@@ -15,7 +15,7 @@ struct PlanArguments {
   int workers = 0;  // plan: in-process workers (0: a local run unless --patches > 1)
   int patches = 0;  // plan: patches (0: as many as workers)
   int overlap = 3;  // patch overlap in visibility hops
-  int global_iterations = 30;  // the reconciling descent over all guns
+  int global_iterations = 20;  // the reconciling descent over all guns
   bool quiet = false;
 };
 

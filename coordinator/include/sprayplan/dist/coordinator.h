@@ -20,7 +20,7 @@ struct CoordinatorOptions {
   double patch_timeout_s = 0;    // reassign a patch whose worker is alive but silent this long; 0: never
   /// The final descent over all guns (P > 1), and per weighted round. With a three-hop overlap
   /// the stitched cover is already within 3 % of where 100 iterations end (docs/distribution.md).
-  int global_iterations = 30;
+  int global_iterations = 20;
   int global_wls_rounds = 0;     // weighted rounds after it, while the interior maximum improves
   /// Overlap in visibility hops: 1 = the guns that see the patch's samples and the samples its
   /// guns see; each further hop adds the next ring. At 8 patches on the B-pillar three hops kept
