@@ -30,7 +30,7 @@ struct HierarchyOptions {
   ObjectiveOptions objective;
   SolverOptions solver;
   int wls_rounds = 5;             // weighted rounds after the plain solve, at most
-  int wls_max_iterations = 100;   // per weighted round
+  int wls_max_iterations = 50;    // per weighted round
   double wls_weight_min = 0.1;    // clamp, × the mean weight
   double wls_weight_max = 10;
   int correction_iterations = 20; // per-gun time correction after a transfer

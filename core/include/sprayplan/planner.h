@@ -37,7 +37,7 @@ struct PlanOptions {
   /// default (descent 1e-7 as SPEC §4 says, L-BFGS-B 1e-5).
   double relative_decrease = -1;
   int wls_rounds = 5;
-  int wls_max_iterations = 100;      // per weighted round (warm-started)
+  int wls_max_iterations = 50;       // per weighted round (warm-started)
   std::string visibility = "embree";  // "embree" or "egl"
   double extend_boundary_mm = -1;     // strip width; < 0: the footprint radius R; 0: off
   std::uint64_t seed = 1;

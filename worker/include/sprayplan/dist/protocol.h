@@ -28,7 +28,7 @@ struct SolveSettings {
   std::string solver = "lbfgsb";         // "lbfgsb" or "descent"
   std::int32_t max_iterations = 200;
   double relative_decrease = 1e-5;
-  std::int32_t wls_rounds = 5, wls_max_iterations = 100, correction_iterations = 20;
+  std::int32_t wls_rounds = 5, wls_max_iterations = 50, correction_iterations = 20;
   std::string visibility = "embree";     // "embree" or "egl"
 };
 
