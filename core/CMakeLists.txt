@@ -10,5 +10,7 @@ target_link_libraries(sprayplan_core
           nanoflann::nanoflann nlohmann_json::nlohmann_json)
 target_include_directories(sprayplan_core SYSTEM PRIVATE ${LBFGSPP_INCLUDE_DIR} ${METIS_INCLUDE_DIR})
 target_link_libraries(sprayplan_core PRIVATE ${METIS_LIBRARY})
-target_compile_definitions(sprayplan_core PUBLIC SPRAYPLAN_VERSION="${PROJECT_VERSION}")
+# Eigen would parallelise its matrix products with OpenMP, with blocking that depends on the
+# thread count: results would then change with it. Our parallelism is explicit.
+target_compile_definitions(sprayplan_core PUBLIC SPRAYPLAN_VERSION="${PROJECT_VERSION}" EIGEN_DONT_PARALLELIZE)
 set_target_properties(sprayplan_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -116,6 +116,14 @@ TEST_F(Cli, PlanThenEvaluateReproducesTheCoating) {
   EXPECT_EQ(test::slurp(dir_ + "/p/samples.csv"), test::slurp(dir_ + "/e/samples.csv"));
 }
 
+TEST_F(Cli, TheCoverDoesNotDependOnTheThreadCount) {
+  const std::string opts = " --sample-spacing 8 --gun-spacing 9 --levels 2 --max-iterations 40 --wls-rounds 1 -q";
+  ASSERT_EQ(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/t1 --threads 1" + opts, dir_).status, 0);
+  ASSERT_EQ(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/t2 --threads 2" + opts, dir_).status, 0);
+  EXPECT_EQ(test::slurp(dir_ + "/t1/guns.csv"), test::slurp(dir_ + "/t2/guns.csv"));
+  EXPECT_EQ(test::slurp(dir_ + "/t1/samples.csv"), test::slurp(dir_ + "/t2/samples.csv"));
+}
+
 TEST_F(Cli, VersionAndGenerate) {
   const test::CliRun v = run_cli("--version", dir_);
   EXPECT_EQ(v.status, 0);
