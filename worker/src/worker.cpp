@@ -151,7 +151,19 @@ WorkerSummary Worker::run() {
       if (!task) task = transport_.task(a->job_id, a->patch_id);
       if (!(job && task)) std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    if (!(job && task)) continue;
+    if (!(job && task)) {
+      if (stop_ || transport_.job_ended(a->job_id)) continue;
+      // Say so rather than sit on the patch: the coordinator gives it to another worker.
+      PatchResult r;
+      r.job_id = a->job_id;
+      r.patch_id = a->patch_id;
+      r.worker_id = options_.worker_id;
+      r.attempt = a->attempt;
+      r.ok = false;
+      r.error = "worker " + options_.worker_id + ": the job or its task did not arrive within 60 s";
+      transport_.publish_result(r);
+      continue;
+    }
     announce(WorkerState::kBusy, a->job_id, a->patch_id);
     const auto t0 = Clock::now();
     PatchResult r;
