@@ -1,4 +1,5 @@
 #include "sprayplan/dist/coordinator.h"
+#include "sprayplan/stopwatch.h"
 
 #include <unistd.h>
 
@@ -17,8 +18,6 @@
 namespace sprayplan::dist {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 constexpr int kMaxAttempts = 3;  // a patch that fails on this many workers fails the job
 
@@ -95,7 +94,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
   const Index m = samples.points.size(), n = finest.size();
   const int nlev = static_cast<int>(levels.size());
   const int np = options_.patches;
-  dr.setup_s = since(t_start);
+  dr.setup_s = seconds_since(t_start);
 
   // Visibility of every level at the starting distance, on the whole workpiece: it decides the
   // halos (a fixed radius would miss the pairs across walls and channels).
@@ -290,7 +289,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     rep.owned_samples = task.owned_samples;
     rep.halo_samples = ks - task.owned_samples;
   }
-  dr.decomposition_s = since(t_dec);
+  dr.decomposition_s = seconds_since(t_dec);
 
   // Dispatch.
   notice(progress, "patches");
@@ -332,7 +331,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
       PatchState& s = state[p];
       if (s.phase != PatchState::Phase::kAssigned) continue;
       const bool lost = !alive.count(s.worker);
-      const bool late = options_.patch_timeout_s > 0 && since(s.assigned_at) > options_.patch_timeout_s;
+      const bool late = options_.patch_timeout_s > 0 && seconds_since(s.assigned_at) > options_.patch_timeout_s;
       if (lost || late) {
         s.phase = PatchState::Phase::kPending;
         ++dr.reassignments;
@@ -342,7 +341,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     }
     if (!had_workers && static_cast<int>(alive.size()) >= options_.min_workers) had_workers = true;
     if (alive.empty() || !had_workers) {
-      if (since(no_worker_since) > options_.worker_wait_s) {
+      if (seconds_since(no_worker_since) > options_.worker_wait_s) {
         transport_.end_job(dr.job_id);
         throw environment_error(had_workers ? "every worker was lost and none came back within " +
                                                   std::to_string(static_cast<int>(options_.worker_wait_s)) + " s"
@@ -365,7 +364,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
         s.assigned_at = Clock::now();
         transport_.publish_assignment({dr.job_id, p, s.worker, s.attempt});
         busy.insert(s.worker);
-        if (first_assignment) dr.worker_wait_s = since(t_patches), first_assignment = false;
+        if (first_assignment) dr.worker_wait_s = seconds_since(t_patches), first_assignment = false;
       }
     }
     std::optional<PatchResult> res = transport_.wait_result(std::chrono::milliseconds(200));
@@ -402,7 +401,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     rep.attempts = s.attempt + 1;
     rep.pairs = res->pairs;
     rep.solve_s = res->total_s;
-    rep.round_trip_s = since(s.assigned_at);
+    rep.round_trip_s = seconds_since(s.assigned_at);
     rep.objective = res->objective;
     rep.result_bytes = payload_bytes(*res);
     contributors.insert(res->worker_id);
@@ -415,7 +414,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
   transport_.end_job(dr.job_id);
   dr.workers = static_cast<int>(contributors.size());
   dr.rejected_messages = transport_.rejected();
-  dr.patches_s = since(t_patches);
+  dr.patches_s = seconds_since(t_patches);
 
   // Stitch: every gun takes its owner patch's values, every sample its owner's weight.
   Eigen::VectorXd d(n), t(n), w(m);
@@ -464,7 +463,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
       dr.global_kept_round = wls.kept_round;
     }
   }
-  global.seconds = since(t_global);
+  global.seconds = seconds_since(t_global);
   dr.global_descent_s = global.seconds;
   r.hierarchy.levels.clear();
   if (patch_first) r.hierarchy.levels.push_back(dr.coarse);

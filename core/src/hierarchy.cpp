@@ -1,4 +1,5 @@
 #include "sprayplan/hierarchy.h"
+#include "sprayplan/stopwatch.h"
 
 #include <chrono>
 #include <cmath>
@@ -10,8 +11,6 @@
 namespace sprayplan {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 double max_rel_error(const Eigen::VectorXd& a, const Eigen::VectorXd& s) {
   return a.size() ? ((a - s).array() / s.array()).abs().maxCoeff() : 0.0;
@@ -185,7 +184,7 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
       result.weights = std::move(w.weights);
     }
     result.pair_evaluations += obj.pair_evaluations();
-    rep.seconds = since(t0);
+    rep.seconds = seconds_since(t0);
     result.levels.push_back(rep);
     prev_base = &level.base;
     prev_d = d;

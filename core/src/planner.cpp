@@ -1,4 +1,5 @@
 #include "sprayplan/planner.h"
+#include "sprayplan/stopwatch.h"
 
 #include <chrono>
 #include <cmath>
@@ -12,8 +13,6 @@
 namespace sprayplan {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // Streams of the one user seed: each point set draws from its own.
 constexpr std::uint64_t kSampleStream = 1, kDenseStream = 2;
@@ -39,7 +38,7 @@ struct Timer {
   PlanResult& r;
   std::string name;
   Clock::time_point t0 = Clock::now();
-  ~Timer() { r.timings_s.emplace_back(name, since(t0)); }
+  ~Timer() { r.timings_s.emplace_back(name, seconds_since(t0)); }
 };
 
 EvaluatedPoints make_point_set(const PlanResult& r, double spacing, std::uint64_t stream, int iterations) {
@@ -68,7 +67,9 @@ void evaluate_points(PlanResult& r, EvaluatedPoints& e, OcclusionBackend& backen
   e.inner = error_stats(e.rel_error, e.interior);
 }
 
-void finish_impl(PlanResult& r, OcclusionBackend& backend, const ProgressFn& progress) {
+}  // namespace
+
+void finish_plan(PlanResult& r, OcclusionBackend& backend, const ProgressFn& progress) {
   const PlanOptions& o = r.options;
   double d_lo = o.distance_min_mm, d_hi = o.distance_max_mm;
   if (r.guns.size() > 0) {
@@ -109,6 +110,8 @@ void finish_impl(PlanResult& r, OcclusionBackend& backend, const ProgressFn& pro
   const double sprayed = r.model->flow_rate() * r.total_spray_time_s;
   r.transfer_efficiency = sprayed > 0 ? r.deposited_volume_mm3 / sprayed : 0;
 }
+
+namespace {
 
 PlanResult start(Mesh mesh, const PlanOptions& o) {
   std::string why;
@@ -249,8 +252,6 @@ PlanSetup prepare_plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progre
   return setup;
 }
 
-void finish_plan(PlanResult& r, OcclusionBackend& backend, const ProgressFn& progress) { finish_impl(r, backend, progress); }
-
 PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
   PlanSetup setup = prepare_plan(std::move(mesh), o, progress);
   PlanResult& r = setup.result;
@@ -261,7 +262,7 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
                                       VisibilitySummary* summary) {
     const auto t0 = Clock::now();
     PairSet p = compute_visibility(index, base, dir, d, vis, *setup.backend, summary);
-    visibility_seconds += since(t0);
+    visibility_seconds += seconds_since(t0);
     return p;
   };
   {
@@ -270,13 +271,13 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
     r.hierarchy = solve_hierarchy(*r.model, {r.samples.points.position, r.samples.points.normal, r.samples.target_mm,
                                              r.samples.interior, nullptr},
                                   setup.levels, visibility, o.hierarchy(), progress);
-    const double total = since(t0);
+    const double total = seconds_since(t0);
     r.timings_s.emplace_back("visibility", visibility_seconds);
     r.timings_s.emplace_back("optimisation", total - visibility_seconds);
   }
   r.guns = r.hierarchy.guns;
   r.on_strip = setup.levels.back().on_strip;
-  finish_impl(r, *setup.backend, progress);
+  finish_plan(r, *setup.backend, progress);
   return std::move(r);
 }
 
@@ -294,7 +295,7 @@ PlanResult evaluate(Mesh mesh, GunState guns, std::vector<std::uint8_t> on_strip
   r.on_strip = std::move(on_strip);
   r.on_strip.resize(static_cast<size_t>(r.guns.size()), 0);
   r.level_sizes = {r.guns.size()};
-  finish_impl(r, *backend, progress);
+  finish_plan(r, *backend, progress);
   return r;
 }
 

@@ -1,4 +1,5 @@
 #include "sprayplan/solver.h"
+#include "sprayplan/stopwatch.h"
 
 #include <LBFGSB.h>
 
@@ -9,8 +10,6 @@
 namespace sprayplan {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 void project(Eigen::VectorXd& d, Eigen::VectorXd& t, const Bounds& b) {
   d = d.cwiseMax(b.d_min).cwiseMin(b.d_max);
@@ -84,7 +83,7 @@ SolverSummary descent(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, co
     }
     s.iterations = it;
     s.history.push_back(z.z);
-    if (opt.callback && !opt.callback({it, z, alpha, since(t0)})) {
+    if (opt.callback && !opt.callback({it, z, alpha, seconds_since(t0)})) {
       s.termination = Termination::kCancelled;
       break;
     }
@@ -94,7 +93,7 @@ SolverSummary descent(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, co
     }
   }
   s.final = z;
-  s.seconds = since(t0);
+  s.seconds = seconds_since(t0);
   return s;
 }
 
@@ -156,7 +155,7 @@ SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, con
       best_x = y;
       s.history.push_back(z.z);
       ++s.iterations;
-      if (opt.callback && !opt.callback({s.iterations, z, 0.0, since(t0)})) {
+      if (opt.callback && !opt.callback({s.iterations, z, 0.0, seconds_since(t0)})) {
         cancelled = true;
         g.setZero();  // makes the solver stop at once: a zero projected gradient
       }
@@ -204,7 +203,7 @@ SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, con
   s.final = best_terms;
   // After a line-search failure LBFGSpp reports no count: the improvements seen stand for it.
   if (iterations >= 0) s.iterations = iterations;
-  s.seconds = since(t0);
+  s.seconds = seconds_since(t0);
   return s;
 }
 

@@ -1,4 +1,5 @@
 #include "sprayplan/visibility.h"
+#include "sprayplan/stopwatch.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,8 +11,6 @@
 namespace sprayplan {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 /// Inside the infinite cone (apex, unit axis a, cos γ), in double precision.
 bool in_cone(const Eigen::Vector3d& v, const Eigen::Vector3d& a, double cos_gamma) {

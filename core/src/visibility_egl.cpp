@@ -15,6 +15,7 @@
 // A backend holds one such renderer (GL context) per thread; they share the triangle grid and
 // take guns from one queue.
 #include "sprayplan/visibility_egl.h"
+#include "sprayplan/stopwatch.h"
 
 #define GL_GLEXT_PROTOTYPES
 #include <GL/gl.h>
@@ -71,8 +72,6 @@ bool EglOptions::validate(std::string* error) const {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 /// Möller–Trumbore in double precision: the hit distance along the unit direction d, or +inf.
 double ray_triangle(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& v0,

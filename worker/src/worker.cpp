@@ -1,4 +1,5 @@
 #include "sprayplan/dist/worker.h"
+#include "sprayplan/stopwatch.h"
 
 #include <omp.h>
 #include <unistd.h>
@@ -15,8 +16,6 @@
 namespace sprayplan::dist {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 std::string host_name() {
   char buf[256] = {0};
@@ -86,7 +85,7 @@ PatchResult solve_patch(const JobContext& ctx, const PatchTask& task, const std:
                                         VisibilitySummary* summary) {
       const auto tv = Clock::now();
       PairSet p = compute_visibility(index, base, dir, d, vis, *ctx.backend, summary);
-      r.visibility_s += since(tv);
+      r.visibility_s += seconds_since(tv);
       finest_pairs = p.size();
       return p;
     };
@@ -110,7 +109,7 @@ PatchResult solve_patch(const JobContext& ctx, const PatchTask& task, const std:
     r.ok = false;
     r.error = e.what();
   }
-  r.total_s = since(t0);
+  r.total_s = seconds_since(t0);
   r.solve_s = r.total_s - r.visibility_s;
   return r;
 }
@@ -137,7 +136,7 @@ WorkerSummary Worker::run() {
   while (!stop_) {
     const std::optional<Assignment> a = transport_.wait_assignment(period);
     if (!a) {
-      if (options_.idle_exit_s > 0 && since(last_work) > options_.idle_exit_s) break;
+      if (options_.idle_exit_s > 0 && seconds_since(last_work) > options_.idle_exit_s) break;
       announce(WorkerState::kIdle, "", -1);  // a heartbeat; DDS liveliness needs none, it is cheap
       continue;
     }
@@ -146,7 +145,7 @@ WorkerSummary Worker::run() {
     std::shared_ptr<const JobDescription> job;
     std::shared_ptr<const PatchTask> task;
     const auto wait_start = Clock::now();
-    while (!stop_ && since(wait_start) < 60 && !(job && task) && !transport_.job_ended(a->job_id)) {
+    while (!stop_ && seconds_since(wait_start) < 60 && !(job && task) && !transport_.job_ended(a->job_id)) {
       if (!job) job = transport_.job(a->job_id);
       if (!task) task = transport_.task(a->job_id, a->patch_id);
       if (!(job && task)) std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -183,7 +182,7 @@ WorkerSummary Worker::run() {
     }
     r.attempt = a->attempt;
     transport_.publish_result(r);
-    summary.busy_s += since(t0);
+    summary.busy_s += seconds_since(t0);
     (r.ok ? summary.patches_solved : summary.patches_failed) += 1;
     last_work = Clock::now();
     announce(WorkerState::kIdle, "", -1);
