@@ -164,6 +164,7 @@ d::JobStatus to_dds(const JobStatus& m) {
   o.patches_done(static_cast<std::uint32_t>(std::max(0, m.patches_done)));
   o.objective(m.objective);
   o.message(m.message);
+  o.data_released(m.data_released);
   return o;
 }
 
@@ -332,6 +333,7 @@ bool from_dds(const d::JobStatus& in, JobStatus* out, std::string* why) {
   m.patches_done = static_cast<std::int32_t>(in.patches_done());
   m.objective = in.objective();
   m.message = in.message();
+  m.data_released = in.data_released();
   if (!validate(m, why)) return false;
   *out = std::move(m);
   return true;

@@ -332,9 +332,16 @@ class DdsCoordinatorTransport final : public CoordinatorTransport {
   void publish_job(const JobDescription& job) override {
     check_outgoing(job, "job");
     if (!id_ok(job.job_id)) throw std::invalid_argument("dds: job id longer than 255 bytes");
+    bool revived = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto it = jobs_.find(job.job_id);
+      revived = it != jobs_.end() && it->second.ended;
+    }
     note_job(job.job_id, true);
     d::JobDescription s = to_dds(job);
     check_write(job_w_->write(&s), "sprayplan/job");
+    if (revived) write_status(job.job_id, false);  // the same id again is a new job
   }
 
   void publish_task(const PatchTask& task) override {
@@ -363,7 +370,14 @@ class DdsCoordinatorTransport final : public CoordinatorTransport {
 
   void publish_status(const JobStatus& st) override {
     check_outgoing(st, "job status");
-    d::JobStatus s = to_dds(st);
+    JobStatus copy = st;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto it = jobs_.find(st.job_id);
+      copy.data_released = it != jobs_.end() && it->second.ended;
+      last_status_[st.job_id] = copy;
+    }
+    d::JobStatus s = to_dds(copy);
     check_write(job_status_w_->write(&s), "sprayplan/job_status");
   }
 
@@ -400,6 +414,9 @@ class DdsCoordinatorTransport final : public CoordinatorTransport {
       it->second.assignments.clear();
       std::erase_if(results_, [&](const PatchResult& r) { return r.job_id == job_id; });
     }
+    // The durable job status says so first: a worker that joins later learns it from there (the
+    // disposals below may not reach late joiners once the writers have forgotten the samples).
+    write_status(job_id, true);
     // Unregistering disposes (autodispose_unregistered_instances): the workers' readers see
     // NOT_ALIVE_DISPOSED, drop the data and report job_ended(); the writers forget the samples.
     // The job status instance stays: plants read the final state from it.
@@ -427,6 +444,21 @@ class DdsCoordinatorTransport final : public CoordinatorTransport {
     bool ended = false;
     std::set<std::int32_t> tasks, assignments;
   };
+
+  /// Republishes the job's last status (or a bare one) with data_released set as given.
+  void write_status(const std::string& job_id, bool released) {
+    JobStatus st;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto it = last_status_.find(job_id);
+      if (it != last_status_.end()) st = it->second;
+      st.job_id = job_id;
+      st.data_released = released;
+      last_status_[job_id] = st;
+    }
+    d::JobStatus s = to_dds(st);
+    check_write(job_status_w_->write(&s), "sprayplan/job_status");
+  }
   struct Worker {
     WorkerInfo info;
     Handle writer;  // the status writer that last spoke for it
@@ -541,6 +573,7 @@ class DdsCoordinatorTransport final : public CoordinatorTransport {
   Listener result_l_, status_l_;
   // Last: destroyed first, so no listener runs once the members above go.
   Participant dds_;
+  std::map<std::string, JobStatus> last_status_;  // per job, for end_job's republication
   fdds::DataWriter *job_w_ = nullptr, *task_w_ = nullptr, *assignment_w_ = nullptr, *job_status_w_ = nullptr;
   fdds::DataReader *result_r_ = nullptr, *status_r_ = nullptr;
 };
@@ -557,11 +590,13 @@ class DdsWorkerTransport final : public WorkerTransport {
     job_l_.data = [this](fdds::DataReader* r) { on_jobs(r); };
     task_l_.data = [this](fdds::DataReader* r) { on_tasks(r); };
     assignment_l_.data = [this](fdds::DataReader* r) { on_assignments(r); };
+    job_status_l_.data = [this](fdds::DataReader* r) { on_job_status(r); };
     const fdds::StatusMask data = fdds::StatusMask::data_available();
     // Jobs first: a task or assignment that arrives is then checked against the ended jobs.
     job_r_ = dds_.reader(TopicId::kJob, &job_l_, data);
     task_r_ = dds_.reader(TopicId::kTask, &task_l_, data);
     assignment_r_ = dds_.reader(TopicId::kAssignment, &assignment_l_, data);
+    job_status_r_ = dds_.reader(TopicId::kJobStatus, &job_status_l_, data);
   }
 
   ~DdsWorkerTransport() override {
@@ -649,20 +684,12 @@ class DdsWorkerTransport final : public WorkerTransport {
       if (!info.valid_data) {
         if (info.instance_state != fdds::NOT_ALIVE_DISPOSED_INSTANCE_STATE) return;  // coordinator gone: keep
         std::lock_guard<std::mutex> lock(mutex_);
-        ended_.insert(info.instance_handle);
         auto id = job_ids_.find(info.instance_handle);
-        if (id == job_ids_.end()) return;
-        const std::string job_id = id->second;
-        jobs_.erase(job_id);
-        std::erase_if(tasks_, [&](const auto& t) { return t.first.first == job_id; });
-        std::erase_if(assignments_, [&](const Assignment& a) { return a.job_id == job_id; });
-        for (auto it = results_written_.begin(); it != results_written_.end();)
-          if (it->first == job_id) {
-            drop_results.push_back(*it);
-            it = results_written_.erase(it);
-          } else {
-            ++it;
-          }
+        if (id == job_ids_.end()) {
+          ended_.insert(info.instance_handle);
+          return;
+        }
+        release_locked(id->second, drop_results);
         return;
       }
       auto m = std::make_shared<JobDescription>();
@@ -675,12 +702,46 @@ class DdsWorkerTransport final : public WorkerTransport {
     });
     cv_.notify_all();
     // The worker's own results of an ended job: unregister them so its writer frees them.
-    for (const PatchKey& k : drop_results) {
+    unregister_results(drop_results);
+  }
+
+  /// The job ended: forget its data and the results written for it (to be unregistered).
+  void release_locked(const std::string& job_id, std::vector<PatchKey>& drop_results) {
+    ended_.insert(job_handle_locked(job_id));
+    jobs_.erase(job_id);
+    std::erase_if(tasks_, [&](const auto& t) { return t.first.first == job_id; });
+    std::erase_if(assignments_, [&](const Assignment& a) { return a.job_id == job_id; });
+    for (auto it = results_written_.begin(); it != results_written_.end();)
+      if (it->first == job_id) {
+        drop_results.push_back(*it);
+        it = results_written_.erase(it);
+      } else {
+        ++it;
+      }
+  }
+
+  void unregister_results(const std::vector<PatchKey>& keys) {
+    for (const PatchKey& k : keys) {
       d::PatchResult key;
       key.job_id(k.first);
       key.patch_id(k.second);
       result_w_->unregister_instance(&key, fdds::HANDLE_NIL);
     }
+  }
+
+  void on_job_status(fdds::DataReader* r) {
+    std::lock_guard<std::mutex> take_lock(job_status_take_mutex_);
+    std::vector<PatchKey> drop_results;
+    take_all(r, job_status_sample_, [&](const d::JobStatus& s, const fdds::SampleInfo& info) {
+      if (!info.valid_data) return;
+      JobStatus m;
+      std::string why;
+      if (!from_dds(s, &m, &why)) return rejects_.reject("job status", why);
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (m.data_released) release_locked(m.job_id, drop_results);
+    });
+    cv_.notify_all();
+    unregister_results(drop_results);
   }
 
   void on_tasks(fdds::DataReader* r) {
@@ -739,14 +800,15 @@ class DdsWorkerTransport final : public WorkerTransport {
   std::set<PatchKey> results_written_;
   d::JobDescriptionPubSubType key_type_;   // private: the registered one is used by DDS threads
   bool status_written_ = false;
-  std::mutex job_take_mutex_, task_take_mutex_, assignment_take_mutex_;
+  std::mutex job_take_mutex_, task_take_mutex_, assignment_take_mutex_, job_status_take_mutex_;
+  d::JobStatus job_status_sample_;
   d::JobDescription job_sample_;
   d::PatchTask task_sample_;
   d::Assignment assignment_sample_;
-  Listener job_l_, task_l_, assignment_l_;
+  Listener job_l_, task_l_, assignment_l_, job_status_l_;
   Participant dds_;
   fdds::DataWriter *result_w_ = nullptr, *status_w_ = nullptr;
-  fdds::DataReader *job_r_ = nullptr, *task_r_ = nullptr, *assignment_r_ = nullptr;
+  fdds::DataReader *job_r_ = nullptr, *task_r_ = nullptr, *assignment_r_ = nullptr, *job_status_r_ = nullptr;
 };
 
 }  // namespace

@@ -119,6 +119,9 @@ struct JobStatus {
   std::int32_t patches_total = 0, patches_done = 0;
   double objective = 0;
   std::string message;
+  /// Set once the coordinator ended the job and withdrew its data: a worker drops the job, also
+  /// one that starts later (the status is durable, a disposal may not reach late joiners).
+  bool data_released = false;
 };
 
 /// Payload bytes a message carries (its arrays and strings; CDR adds alignment and headers,
