@@ -9,3 +9,10 @@ foreach(src ${SPRAYPLAN_BENCHES})
     target_link_libraries(${name} PRIVATE sprayplan::dds)
   endif()
 endforeach()
+
+# Not a benchmark: the independent recompute of a run's outputs (bench/real_parts.sh uses it),
+# next to the sprayplan binary.
+add_executable(recompute_check recompute_check.cpp)
+target_link_libraries(recompute_check PRIVATE sprayplan::core sprayplan::warnings OpenMP::OpenMP_CXX
+                      nlohmann_json::nlohmann_json)
+set_target_properties(recompute_check PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -68,6 +68,8 @@ PatchTask make_task(const std::string& job, int patch, double mb) {
   g.direction = Points::Zero(1, 3);
   g.direction(0, 2) = -1;
   g.on_strip = {0};
+  g.distance_lo_mm = Eigen::VectorXd::Constant(1, 32.5);
+  g.distance_hi_mm = Eigen::VectorXd::Constant(1, 65);
   g.owned_guns = 1;
   t.levels.push_back(g);
   return t;

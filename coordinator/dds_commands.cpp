@@ -65,7 +65,9 @@ void add_coordinator_command(CLI::App& app, CoordinatorArguments& a, std::string
 }
 
 int run_worker(const WorkerArguments& a) {
-  if (a.threads < 0) throw usage_error("--threads must be >= 0, got " + std::to_string(a.threads));
+  if (a.threads < 0 || a.threads > max_threads())
+    throw usage_error("--threads must lie in [0, " + std::to_string(max_threads()) +
+                      "] (0: all cores; at most 4 per hardware thread), got " + std::to_string(a.threads));
   char host[256] = {0};
   gethostname(host, sizeof host - 1);
   const std::string id = a.id.empty() ? std::string(host) + ":" + std::to_string(getpid()) : a.id;

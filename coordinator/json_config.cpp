@@ -10,6 +10,26 @@ namespace sprayplan::cli {
 
 namespace {
 
+// An options file is one object of scalars and arrays of scalars: depth 2. Deeper nesting is
+// refused while parsing, before it can exhaust the stack in the recursive dump or destruction
+// of the value.
+constexpr int kMaxDepth = 8;
+
+// A value for a message: short and printable, however long or binary the file.
+std::string excerpt(const nlohmann::json& x) {
+  const std::string text = x.dump(-1, ' ', true, nlohmann::json::error_handler_t::replace);
+  constexpr std::size_t kMax = 60;
+  return text.size() > kMax ? text.substr(0, kMax) + "..." : text;
+}
+
+// nlohmann quotes what it last read, which in a binary file is anything: printable, and short.
+std::string printable(const std::string& text) {
+  constexpr std::size_t kMax = 160;
+  std::string out;
+  for (const char c : text.substr(0, kMax)) out += static_cast<unsigned char>(c) < ' ' || static_cast<unsigned char>(c) >= 127 ? '?' : c;
+  return text.size() > kMax ? out + "..." : out;
+}
+
 std::string as_text(const nlohmann::json& x, const std::string& where) {
   if (x.is_string()) return x.get<std::string>();
   if (x.is_boolean()) return x.get<bool>() ? "true" : "false";
@@ -20,7 +40,7 @@ std::string as_text(const nlohmann::json& x, const std::string& where) {
     o << x.get<double>();
     return o.str();
   }
-  throw usage_error(where + ": the value must be a string, number or boolean, got " + x.dump());
+  throw usage_error(where + ": the value must be a string, number or boolean, got " + excerpt(x));
 }
 
 }  // namespace
@@ -29,10 +49,25 @@ void apply_json_config(CLI::App& command, const std::string& path) {
   std::ifstream in(path);
   if (!in) throw usage_error("cannot read config file '" + path + "'");
   nlohmann::json j;
+  bool too_deep = false;
+  const nlohmann::json::parser_callback_t limit_depth = [&too_deep](int depth, nlohmann::json::parse_event_t event,
+                                                                     nlohmann::json&) {
+    if (depth >= kMaxDepth && (event == nlohmann::json::parse_event_t::object_start ||
+                               event == nlohmann::json::parse_event_t::array_start)) {
+      too_deep = true;
+      // Unwinds the parser at once: it builds nothing deeper.
+      throw usage_error("too deep");
+    }
+    return true;
+  };
   try {
-    in >> j;
+    j = nlohmann::json::parse(in, limit_depth);
   } catch (const nlohmann::json::exception& e) {
-    throw usage_error("config file '" + path + "' is not valid JSON: " + std::string(e.what()));
+    throw usage_error("config file '" + path + "' is not valid JSON: " + printable(e.what()));
+  } catch (const Error&) {
+    if (!too_deep) throw;
+    throw usage_error("config file '" + path + "' nests objects or arrays more than " + std::to_string(kMaxDepth) +
+                      " deep; it must be one object of option names and values");
   }
   if (!j.is_object()) throw usage_error("config file '" + path + "' must hold one JSON object of option names and values");
   for (auto it = j.begin(); it != j.end(); ++it) {

@@ -2,9 +2,37 @@
 
 #include <omp.h>
 
+#include <algorithm>
+#include <optional>
+#include <sstream>
+
 #include "sprayplan/error.h"
 
 namespace sprayplan::cli {
+
+namespace {
+
+std::optional<double> unit_factor(const std::string& unit) {
+  if (unit == "mm") return 1.0;
+  if (unit == "cm") return 10.0;
+  if (unit == "m") return 1000.0;
+  if (unit == "in") return 25.4;
+  return std::nullopt;
+}
+
+std::string number_text(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
+}  // namespace
+
+int max_threads() {
+  // More threads than this only adds scheduling and per-thread buffers; far more fails to start
+  // (thousands of stacks) or exhausts memory in per-thread scratch.
+  return std::clamp(4 * omp_get_num_procs(), 4, 1024);
+}
 
 void add_model_options(CLI::App& app, PlanArguments& a) {
   PlanOptions& p = a.plan;
@@ -19,8 +47,27 @@ void add_model_options(CLI::App& app, PlanArguments& a) {
   app.add_option("--visibility", p.visibility, "visibility backend: embree (CPU ray casting) or egl (off-screen rendering)")
       ->capture_default_str();
   app.add_option("--seed", p.seed, "random seed of the point distributions")->capture_default_str();
-  app.add_flag("--flip", p.flip, "coat the side the face normals point away from");
+  app.add_flag("--flip", p.flip, "coat the other side (after closed solids are turned outward)");
+  app.add_flag("--keep-orientation{false}", p.orient,
+               "keep the file's winding: no consistent re-winding, closed solids not turned outward");
+  app.add_option("--crease-angle", p.crease_angle_deg,
+                 "edges sharper than this (degrees) are creases: statistics are also given without a band "
+                 "around them; 180: none")
+      ->capture_default_str();
+  app.add_option("--max-tilt", p.max_tilt_deg,
+                 "tilt a gun with no room along its direction by up to this many degrees; 0: drop it")
+      ->capture_default_str();
+  app.add_option("--warn-above", p.warn_above_pct, "warn when the interior maximum error exceeds this (percent)")
+      ->capture_default_str();
+  app.add_flag("--crease-directions", p.crease_directions,
+               "stop the gun direction smoothing at convex creases (default: smooth across, as the paper)");
+  app.add_option("--clearance", p.clearance_mm,
+                 "free radius around every gun position (mm): guns inside the part, behind walls or closer "
+                 "than this are dropped or kept nearer")
+      ->capture_default_str();
   app.add_option("--unit-scale", p.unit_scale, "factor from the file's units to mm")->capture_default_str();
+  app.add_option("--units", p.units, "the file's length unit: mm, cm, m or in (--units m is --unit-scale 1000)")
+      ->capture_default_str();
   app.add_option("--dense-factor", p.dense_factor,
                  "the independent evaluation set is this many times denser in spacing (0: none)")->capture_default_str();
   app.add_option("--turk-iterations", p.turk_iterations, "repulsion rounds of Turk's point distribution")->capture_default_str();
@@ -61,8 +108,20 @@ void finalise(PlanArguments& a) {
   const auto kind = parse_solver(a.solver);
   if (!kind) throw usage_error("--solver must be lbfgsb, descent or none, got '" + a.solver + "'");
   a.plan.solver = *kind;
-  if (a.threads < 0) throw usage_error("--threads must be >= 0, got " + std::to_string(a.threads));
+  if (a.threads < 0 || a.threads > max_threads())
+    throw usage_error("--threads must lie in [0, " + std::to_string(max_threads()) +
+                      "] (0: all cores; at most 4 per hardware thread), got " + std::to_string(a.threads));
   if (a.threads > 0) omp_set_num_threads(a.threads);
+  // --units and --unit-scale multiply, but a unit other than mm together with a factor other
+  // than 1 is almost always one conversion given twice (--units m --unit-scale 1000 would make
+  // a 6 m hull 6 km long): refused rather than guessed at.
+  const auto factor = unit_factor(a.plan.units);
+  if (!factor) throw usage_error("--units must be mm, cm, m or in, got '" + a.plan.units + "'");
+  if (*factor != 1.0 && a.plan.unit_scale != 1.0)
+    throw usage_error("--units " + a.plan.units + " and --unit-scale " + number_text(a.plan.unit_scale) +
+                      " both convert the file's lengths: give one (--units " + a.plan.units + " is --unit-scale " +
+                      number_text(*factor) + ")");
+  a.plan.unit_scale *= *factor;
   std::string why;
   if (!a.plan.validate(&why)) throw usage_error(why);
 }

@@ -25,7 +25,10 @@ void add_model_options(CLI::App& app, PlanArguments& args);
 void add_solver_options(CLI::App& app, PlanArguments& args);
 /// `--workers N --patches P` of `plan` (the embedded, in-process distribution).
 void add_distribution_options(CLI::App& app, PlanArguments& args);
-/// Resolves the solver name; throws Error(kUsage) naming the bad option.
+/// Resolves the solver name, bounds --threads and folds --units into unit_scale; throws
+/// Error(kUsage) naming the bad option.
 void finalise(PlanArguments& args);
+/// The most OpenMP threads --threads accepts here.
+int max_threads();
 
 }  // namespace sprayplan::cli

@@ -10,6 +10,7 @@
 #include "sprayplan/dist/coordinator.h"
 #include "plan_options.h"
 #include "progress.h"
+#include "sprayplan/budget.h"
 #include "sprayplan/error.h"
 #include "sprayplan/mesh_io.h"
 #include "sprayplan/outputs.h"
@@ -28,23 +29,30 @@ std::string joined(int argc, char** argv) {
 Mesh load_workpiece(const std::string& path, const PlanOptions& o, MeshLoadReport& report, bool quiet) {
   MeshLoadOptions lo;
   lo.unit_scale = o.unit_scale;
-  lo.flip = o.flip;
+  lo.flip = false;  // the planner flips after orienting the closed solids (PlanOptions::flip)
   Mesh mesh = load_mesh(path, lo, &report);
   if (!quiet)
     for (const std::string& w : report.warnings) std::fprintf(stderr, "sprayplan: warning: %s\n", w.c_str());
   return mesh;
 }
 
-void print_summary(const std::string& dir, const PlanResult& r) {
-  std::printf("sprayplan: wrote %s/{guns.csv,samples.csv,report.json,coating.ply}: %d guns, %d samples; interior mean "
-              "%.3f %%, max %.3f %%",
-              dir.c_str(), r.guns.size(), r.samples.points.size(), 100 * r.samples.inner.mean_abs_rel_error,
+void print_summary(const std::string& dir, const PlanResult& r, bool quiet) {
+  if (!quiet)
+    for (const std::string& w : r.warnings) std::fprintf(stderr, "sprayplan: warning: %s\n", w.c_str());
+  std::fflush(stderr);
+  const Index dropped = r.admissibility.empty() || r.guns_input_given ? 0 : r.admissibility.back().dropped;
+  std::printf("sprayplan: wrote %s/{guns.csv,samples.csv,report.json,coating.ply}: %d guns", dir.c_str(), r.guns.size());
+  if (dropped > 0) std::printf(" (%d dropped)", dropped);
+  std::printf(", %d samples", r.samples.points.size());
+  if (r.samples.unreachable > 0) std::printf(" (%.2f %% unreachable)", 100 * r.samples.unreachable_share());
+  std::printf("; reachable interior mean %.3f %%, max %.3f %%", 100 * r.samples.inner.mean_abs_rel_error,
               100 * r.samples.inner.max_abs_rel_error);
   if (r.dense.points.size() > 0)
     std::printf("; dense mean %.3f %%, max %.3f %%", 100 * r.dense.all.mean_abs_rel_error,
                 100 * r.dense.all.max_abs_rel_error);
   double total = 0;
   for (const auto& t : r.timings_s) total += t.second;
+  if (!r.warnings.empty()) std::printf("; %zu warning%s", r.warnings.size(), r.warnings.size() == 1 ? "" : "s");
   std::printf("; %.2f s\n", total);
 }
 
@@ -91,12 +99,19 @@ int run(int argc, char** argv) {
 
   ShapeOptions shape_opt;
   CLI::App* gen = app.add_subcommand("generate", "write one of the procedural workpieces");
-  gen->add_option("shape", shape, "plane, cylinder, sphere, saddle, interior-cylinder, interior-sphere, hill, bpillar")
+  gen->add_option("shape", shape,
+                  "plane, cylinder, sphere, saddle, interior-cylinder, interior-sphere, hill, bpillar, hat, rib-lip")
       ->required();
   gen->add_option("-o,--output", out_file, "output mesh file (.ply keeps the hill's target_mm; .stl, .obj)")->required();
   gen->add_option("--edge-length", shape_opt.edge_length_mm, "triangle edge length of the basic shapes (mm)")->capture_default_str();
   gen->add_option("--triangles", shape_opt.bpillar_triangles, "approximate triangle count of the bpillar")->capture_default_str();
   gen->add_option("--target", shape_opt.target_mm, "T of the hill target (mm)")->capture_default_str();
+  double wall_height_mm = 0;
+  gen->add_option("--wall-height", wall_height_mm, "hat: wall height (default 60 mm); rib-lip: rib height (default 40 mm)");
+  gen->add_option("--draft", shape_opt.draft_deg, "hat: the walls' draft from the vertical (degrees)")->capture_default_str();
+  gen->add_option("--fillet-radius", shape_opt.fillet_radius_mm, "hat: radius of the four fillets (mm)")->capture_default_str();
+  gen->add_option("--lip-height", shape_opt.lip_height_mm, "rib-lip: height of the lip's underside above the plate (mm)")
+      ->capture_default_str();
 
   try {
     app.parse(argc, argv);
@@ -114,8 +129,9 @@ int run(int argc, char** argv) {
   if (gen->parsed()) {
     const auto s = parse_shape(shape);
     if (!s) throw usage_error("unknown shape '" + shape + "'");
+    if (gen->count("--wall-height") > 0) shape_opt.wall_height_mm = wall_height_mm;
     std::string why;
-    if (!shape_opt.validate(&why)) throw usage_error(why);
+    if (!shape_opt.validate(*s, &why)) throw usage_error(why);
     const Mesh mesh = generate_shape(*s, shape_opt);
     const std::string ext = std::filesystem::path(out_file).extension().string();
     if (ext == ".ply") write_ply(out_file, mesh);
@@ -175,12 +191,13 @@ int run(int argc, char** argv) {
   } else {
     std::vector<std::uint8_t> strip;
     GunState guns = read_guns_csv(guns_csv, &strip);
+    check_gun_budget(mesh, build_topology(mesh), guns.distance_mm, args.plan);  // far guns see everything
     info.guns_input = guns_csv;
     result = sprayplan::evaluate(std::move(mesh), std::move(guns), std::move(strip), args.plan, report);
   }
   progress.done();
   write_outputs(out_dir, result, info);
-  print_summary(out_dir, result);
+  print_summary(out_dir, result, args.quiet);
   return 0;
 }
 

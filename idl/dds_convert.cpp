@@ -101,6 +101,8 @@ d::PatchTask to_dds(const PatchTask& m) {
     g.base(flat(l.base));
     g.direction(flat(l.direction));
     g.on_strip(l.on_strip);
+    g.distance_lo_mm(flat(l.distance_lo_mm));
+    g.distance_hi_mm(flat(l.distance_hi_mm));
     g.owned_guns(l.owned_guns);
     o.levels().push_back(std::move(g));
   }
@@ -241,6 +243,8 @@ bool from_dds(const d::PatchTask& in, PatchTask* out, std::string* why) {
     unflat3(g.base(), &t.base);
     unflat3(g.direction(), &t.direction);
     t.on_strip = g.on_strip();
+    unflat(g.distance_lo_mm(), &t.distance_lo_mm);
+    unflat(g.distance_hi_mm(), &t.distance_hi_mm);
     t.owned_guns = g.owned_guns();
   }
   if (!validate(m, why)) return false;

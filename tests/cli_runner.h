@@ -35,9 +35,11 @@ inline std::string slurp(const std::string& path) {
   return ss.str();
 }
 
-inline CliRun run_cli(const std::string& args, const std::string& dir) {
+/// `shell` runs first in the same /bin/sh (a ulimit, a trap, a command such as setpriv that the
+/// binary is then an argument of).
+inline CliRun run_cli(const std::string& args, const std::string& dir, const std::string& shell = "") {
   const std::string out = dir + "/stdout.txt", err = dir + "/stderr.txt";
-  const std::string cmd = std::string(SPRAYPLAN_BINARY) + " " + args + " >" + out + " 2>" + err;
+  const std::string cmd = shell + " " + std::string(SPRAYPLAN_BINARY) + " " + args + " >" + out + " 2>" + err;
   const int raw = std::system(cmd.c_str());
   CliRun r;
   if (WIFEXITED(raw)) r.status = WEXITSTATUS(raw);

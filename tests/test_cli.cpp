@@ -1,7 +1,12 @@
 // The command-line contract of SPEC §7: exit statuses 0/2/3/4 and one clear line per failure.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "cli_runner.h"
 
@@ -133,6 +138,213 @@ TEST_F(Cli, VersionAndGenerate) {
     EXPECT_EQ(g.status, 0) << shape << g.err;
   }
   EXPECT_NE(test::slurp(dir_ + "/hill.ply").find("target_mm"), std::string::npos);
+}
+
+TEST_F(Cli, GenerateHatAndRibLipTakeTheirOptions) {
+  const test::CliRun h = run_cli("generate hat --edge-length 10 --wall-height 40 --draft 10 --fillet-radius 8 -o " + dir_ +
+                                     "/hat.ply", dir_);
+  ASSERT_EQ(h.status, 0) << h.err;
+  EXPECT_NE(h.out.find("hat"), std::string::npos) << h.out;
+  const test::CliRun r = run_cli("generate rib-lip --edge-length 10 --wall-height 30 --lip-height 15 -o " + dir_ +
+                                     "/rib-lip.ply", dir_);
+  ASSERT_EQ(r.status, 0) << r.err;
+  // A 20 mm wall cannot hold two 15 mm fillets; the message names the field.
+  expect_failure(run_cli("generate hat --wall-height 20 --fillet-radius 15 -o " + dir_ + "/x.ply", dir_), 2,
+                 "fillet_radius_mm");
+  expect_failure(run_cli("generate hat --draft 60 -o " + dir_ + "/x.ply", dir_), 2, "draft_deg");
+  expect_failure(run_cli("generate rib-lip --lip-height 0 -o " + dir_ + "/x.ply", dir_), 2, "lip_height_mm");
+  expect_failure(run_cli("generate rib-lip --wall-height -3 -o " + dir_ + "/x.ply", dir_), 2, "wall_height_mm");
+}
+
+// ---- input sanity: every refusal one line with its status, never a signal, hang or exit 1 ----
+
+std::string square_obj(double side) {
+  const std::string a = std::to_string(side);
+  return "v 0 0 0\nv " + a + " 0 0\nv " + a + " " + a + " 0\nv 0 " + a + " 0\nf 1 2 3\nf 1 3 4\n";
+}
+
+/// Temporaries AtomicFile left in `dir` (".NAME.PID.tmp").
+int temporaries(const std::string& dir) {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    n += name.front() == '.' && name.size() > 4 && name.substr(name.size() - 4) == ".tmp";
+  }
+  return n;
+}
+
+TEST_F(Cli, PartsWithoutSamplesAreRefusedUpFront) {
+  write(dir_ + "/tiny.obj", square_obj(2.9));
+  const std::string o = " -o " + dir_ + "/o -q";
+  for (const char* solver : {"lbfgsb", "none"})
+    expect_failure(run_cli("plan " + dir_ + "/tiny.obj" + o + " --solver " + solver, dir_), 3,
+                   "too small for the sample spacing: 8.41 mm² at --sample-spacing 4.2 mm gives about 0 samples");
+  expect_failure(run_cli("plan " + dir_ + "/plane.ply" + o + " --sample-spacing 300", dir_), 3,
+                 "40000 mm² at --sample-spacing 300 mm gives about 0 samples");
+  write(dir_ + "/guns.csv", "id,base_x,base_y,base_z,dir_x,dir_y,dir_z,distance_mm,time_s\n0,1,1,0,0,0,1,50,0.5\n");
+  expect_failure(run_cli("evaluate " + dir_ + "/tiny.obj --guns " + dir_ + "/guns.csv" + o, dir_), 3, "too small");
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/o/report.json"));
+  // A 25 mm plate has samples enough but is smaller than one footprint: planned, with a warning.
+  write(dir_ + "/small.obj", square_obj(25));
+  const test::CliRun r = run_cli("plan " + dir_ + "/small.obj -o " + dir_ + "/s --sample-spacing 4.2 --gun-spacing 4.7 "
+                                 "--levels 1 --max-iterations 10 --wls-rounds 0",
+                                 dir_);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: the part is 25 mm across, less than one spray footprint (2R = 32.3 mm)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(test::slurp(dir_ + "/s/report.json").find("less than one spray footprint"), std::string::npos);
+}
+
+TEST_F(Cli, UnitsConvertLikeTheUnitScaleAndRefuseBoth) {
+  write(dir_ + "/mm.obj", square_obj(250));
+  write(dir_ + "/m.obj", square_obj(0.25));
+  write(dir_ + "/cm.obj", square_obj(25));
+  ASSERT_EQ(run_cli("plan " + dir_ + "/mm.obj -o " + dir_ + "/mm" + fast(), dir_).status, 0);
+  const test::CliRun m = run_cli("plan " + dir_ + "/m.obj -o " + dir_ + "/m --units m" + fast(), dir_);
+  ASSERT_EQ(m.status, 0) << m.err;
+  const test::CliRun cm = run_cli("plan " + dir_ + "/cm.obj -o " + dir_ + "/cm --units cm" + fast(), dir_);
+  ASSERT_EQ(cm.status, 0) << cm.err;
+  // Same part, same samples and coating, whichever unit the file was in.
+  EXPECT_EQ(test::slurp(dir_ + "/mm/samples.csv"), test::slurp(dir_ + "/m/samples.csv"));
+  EXPECT_EQ(test::slurp(dir_ + "/mm/samples.csv"), test::slurp(dir_ + "/cm/samples.csv"));
+  EXPECT_NE(test::slurp(dir_ + "/m/report.json").find("\"unit_scale\": 1000"), std::string::npos);
+  EXPECT_NE(test::slurp(dir_ + "/cm/report.json").find("\"unit_scale\": 10"), std::string::npos);
+  // --units mm is the identity and combines with a factor; a real unit and a factor is refused.
+  ASSERT_EQ(run_cli("plan " + dir_ + "/m.obj -o " + dir_ + "/f --units mm --unit-scale 1000" + fast(), dir_).status, 0);
+  EXPECT_EQ(test::slurp(dir_ + "/mm/samples.csv"), test::slurp(dir_ + "/f/samples.csv"));
+  expect_failure(run_cli("plan " + dir_ + "/m.obj -o " + dir_ + "/x --units m --unit-scale 1000" + fast(), dir_), 2,
+                 "--units m and --unit-scale 1000 both convert the file's lengths");
+  expect_failure(run_cli("evaluate " + dir_ + "/m.obj --guns x.csv -o " + dir_ + "/x --units ft -q", dir_), 2,
+                 "--units must be mm, cm, m or in, got 'ft'");
+  write(dir_ + "/units.json", R"({"units": "yd"})");
+  expect_failure(run_cli("plan " + dir_ + "/m.obj -o " + dir_ + "/x -q --config " + dir_ + "/units.json", dir_), 2,
+                 "'yd'");
+  EXPECT_NE(run_cli("coordinator --help", dir_).out.find("--units"), std::string::npos);
+  // Without --units the metre file is a 0.25 mm speck: the warning says what to do, then the
+  // refusal follows.
+  const test::CliRun speck = run_cli("plan " + dir_ + "/m.obj -o " + dir_ + "/x", dir_);
+  EXPECT_EQ(speck.status, 3) << speck.err;
+  EXPECT_NE(speck.err.find("warning: the part is only 0.25 mm across: the file is probably not in mm; if it is in "
+                           "metres use --units m (250 mm)"),
+            std::string::npos)
+      << speck.err;
+  EXPECT_EQ(speck.err_lines(), 2) << speck.err;
+}
+
+TEST_F(Cli, AbsurdGunsAreRefusedNamingRowAndColumn) {
+  const std::string head = "id,base_x,base_y,base_z,dir_x,dir_y,dir_z,distance_mm,time_s\n0,100,100,0,0,0,1,50,0.5\n";
+  const std::string e = " -o " + dir_ + "/o --sample-spacing 8 -q";
+  auto refused = [&](const std::string& row, const std::string& needle) {
+    write(dir_ + "/guns.csv", head + row + "\n");
+    expect_failure(run_cli("evaluate " + dir_ + "/plane.ply --guns " + dir_ + "/guns.csv" + e, dir_), 3, needle);
+  };
+  // 1e19 mm away made Embree abort (SIGABRT) on an assertion.
+  refused("1,100,100,0,0,0,1,1e19,0.5", "line 3: distance_mm must be at most 1e5 mm (100 m), got 1e19");
+  refused("1,1e8,100,0,0,0,1,50,0.5", "line 3: base_x 1e8 mm is farther than 1e7 mm (10 km) from the origin");
+  refused("1,100,100,-3e7,0,0,1,50,0.5", "line 3: base_z -3e7 mm");
+  refused("1,100,nan,0,0,0,1,50,0.5", "line 3: base_y is not finite");
+  refused("1,100,100,0,0,0,1,50,inf", "line 3: time_s is not finite");
+  refused("1,100,100,0,0,0,1,50,-2", "line 3: time_s must be >= 0");
+  // A gun 100 m away is odd but simulated.
+  write(dir_ + "/guns.csv", head + "1,100,100,0,0,0,1,1e5,0.5\n");
+  const test::CliRun far = run_cli("evaluate " + dir_ + "/plane.ply --guns " + dir_ + "/guns.csv" + e, dir_);
+  EXPECT_EQ(far.status, 0) << far.err;
+  // Thousands of them each see every point: refused when that cannot fit (here under a 1.5 GB
+  // address-space limit: 2000 guns × 40,000 dense points).
+  std::string many = head;
+  for (int j = 1; j <= 2000; ++j) many += std::to_string(j) + ",100,100,0,0,0,1,1e5,0.1\n";
+  write(dir_ + "/guns.csv", many);
+  expect_failure(run_cli("evaluate " + dir_ + "/plane.ply --guns " + dir_ + "/guns.csv -o " + dir_ +
+                             "/o --sample-spacing 8 --dense-factor 8 -q",
+                         dir_, "ulimit -v 1500000;"),
+                 4, "evaluating the 2001 guns (up to 100000 mm away) would need about");
+}
+
+TEST_F(Cli, DeeplyNestedConfigIsAUsageError) {
+  // 200,000 levels overflowed the stack (SIGSEGV) in the recursive dump and destruction.
+  write(dir_ + "/deep.json", "{\"seed\": " + std::string(200000, '[') + std::string(200000, ']') + "}");
+  expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o -q --config " + dir_ + "/deep.json", dir_), 2,
+                 "nests objects or arrays more than 8 deep");
+  std::string objects;
+  for (int i = 0; i < 100000; ++i) objects += "{\"a\": ";
+  write(dir_ + "/objects.json", objects + "1" + std::string(100000, '}'));
+  expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o -q --config " + dir_ + "/objects.json", dir_),
+                 2, "more than 8 deep");
+  // A value that is an array of arrays is still named, briefly.
+  write(dir_ + "/nested.json", R"({"seed": [[1, 2], [3, 4]]})");
+  expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o -q --config " + dir_ + "/nested.json", dir_), 2,
+                 "key 'seed': the value must be a string, number or boolean, got [1,2]");
+}
+
+TEST_F(Cli, RunsThatCannotFitAreRefusedUpFront) {
+  const std::string o = " -o " + dir_ + "/o -q";
+  const std::string plane = "plan " + dir_ + "/plane.ply";
+  // Counts beyond a 32-bit index (was: exit 1, "internal error: vector::_M_default_append").
+  expect_failure(run_cli(plane + o + " --sample-spacing 0.001", dir_), 2, "--sample-spacing makes 4e10 samples");
+  expect_failure(run_cli(plane + o + " --extend-boundary 1e6", dir_), 2,
+                 "extend_boundary_mm must be finite and at most 10 R = 161.508 mm");
+  // Terabytes: refused before anything is allocated, naming the estimate and the option.
+  const test::CliRun big = run_cli(plane + o + " --sample-spacing 0.01", dir_);
+  expect_failure(big, 4, "of memory (estimated: 4e8 samples");
+  EXPECT_NE(big.err.find("raise --sample-spacing (0.01 mm)"), std::string::npos) << big.err;
+  // The 88° cone (was: 7.6 GB, then the OOM killer) under a 3 GB address-space limit.
+  const test::CliRun wide = run_cli(plane + o + " --opening-angle 88 --levels 1", dir_, "ulimit -v 3000000;");
+  expect_failure(wide, 4, "--opening-angle 88 and --distance-max 65 put about");
+  EXPECT_NE(wide.err.find("(the address-space limit (ulimit -v) less what is in use)"), std::string::npos) << wide.err;
+  // A coordinate bit-flipped to 1e11 mm (was: bad_alloc inside OpenMP, SIGABRT after minutes).
+  std::string ply = test::slurp(dir_ + "/plane.ply");
+  const double far = 1e11;
+  std::memcpy(&ply[ply.find("end_header\n") + 11 + 24 * 100 + 16], &far, 8);
+  write(dir_ + "/flipped.ply", ply);
+  expect_failure(run_cli("plan " + dir_ + "/flipped.ply" + o, dir_), 3, "vertex 100 (numbered from 0)");
+}
+
+TEST_F(Cli, AbsurdThreadCountsAreUsageErrors) {
+  expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --threads 10000" + fast(), dir_), 2,
+                 "--threads must lie in [0, ");
+  expect_failure(run_cli("worker --domain 7 --threads 10000 -q", dir_), 2, "--threads must lie in [0, ");
+  EXPECT_EQ(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --threads 4" + fast(), dir_).status, 0);
+}
+
+TEST_F(Cli, BinaryTablesAreQuotedBriefly) {
+  std::string bytes = "\x89PNG,\r\n\x1b[2J,";
+  for (int i = 0; i < 3000; ++i) bytes.push_back(static_cast<char>(i % 7 == 0 ? '\r' : (i * 37) % 256 == '\n' ? 'x' : (i * 37) % 256));
+  write(dir_ + "/image.csv", bytes + "\n");
+  const test::CliRun r = run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --efficiency-csv " + dir_ + "/image.csv" + fast(), dir_);
+  expect_failure(r, 3, "image.csv' line 2: not a number");
+  EXPECT_LT(r.err.size(), 300u) << r.err;
+}
+
+TEST_F(Cli, OutputsAreReplacedTogetherOrNotAtAll) {
+  // A good run, whose files must survive the failed runs below byte for byte.
+  const std::string out = dir_ + "/o";
+  ASSERT_EQ(run_cli("plan " + dir_ + "/plane.ply -o " + out + fast(), dir_).status, 0);
+  std::map<std::string, std::string> before;
+  for (const char* f : {"guns.csv", "samples.csv", "coating.ply", "report.json"}) before[f] = test::slurp(out + "/" + f);
+  const std::string again = "plan " + dir_ + "/plane.ply -o " + out + " --seed 5" + fast();
+  // A full disk (the file-size limit, SIGXFSZ ignored so that write() fails with EFBIG): the
+  // first file cannot be written; nothing is replaced and no temporary is left.
+  expect_failure(run_cli(again, dir_, "trap '' XFSZ; ulimit -f 40;"), 4, "guns.csv': File too large");
+  for (const auto& [f, text] : before) EXPECT_EQ(test::slurp(out + "/" + f), text) << f;
+  EXPECT_EQ(temporaries(out), 0);
+  // The last file's target is a folder: found before any file is replaced.
+  const std::string other = dir_ + "/p";
+  std::filesystem::create_directories(other + "/report.json");
+  expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + other + fast(), dir_), 4, "report.json': it is a directory");
+  EXPECT_FALSE(std::filesystem::exists(other + "/guns.csv"));
+  EXPECT_EQ(temporaries(other), 0);
+  // A folder this user cannot write to (as root, run as nobody: root writes anywhere).
+  const std::string locked = dir_ + "/locked";
+  std::filesystem::create_directories(locked);
+  std::filesystem::permissions(locked, std::filesystem::perms::owner_read | std::filesystem::perms::owner_exec |
+                                           std::filesystem::perms::group_read | std::filesystem::perms::group_exec |
+                                           std::filesystem::perms::others_read | std::filesystem::perms::others_exec);
+  const std::string as_nobody = geteuid() == 0 ? "setpriv --reuid=65534 --regid=65534 --clear-groups" : "";
+  const test::CliRun denied = run_cli("plan " + dir_ + "/plane.ply -o " + locked + fast(), dir_, as_nobody);
+  expect_failure(denied, 4, "Permission denied");
+  EXPECT_EQ(temporaries(locked), 0);
+  EXPECT_TRUE(std::filesystem::is_empty(locked));
 }
 
 }  // namespace

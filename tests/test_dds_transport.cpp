@@ -147,6 +147,8 @@ PatchTask make_task(const std::string& job, std::int32_t patch, Index samples, I
       g.direction.row(k) << 0, std::sin(0.01 * k), -std::cos(0.01 * k);
       g.on_strip.push_back(k % 2);
     }
+    g.distance_lo_mm = Eigen::VectorXd::LinSpaced(n, 32.5, 40);
+    g.distance_hi_mm = Eigen::VectorXd::LinSpaced(n, 50, 65);
     g.owned_guns = n - 1;
     t.levels.push_back(std::move(g));
   }
@@ -236,6 +238,8 @@ void expect_same(const PatchTask& a, const PatchTask& b) {
     EXPECT_TRUE(a.levels[l].base == b.levels[l].base);
     EXPECT_TRUE(a.levels[l].direction == b.levels[l].direction);
     EXPECT_EQ(a.levels[l].on_strip, b.levels[l].on_strip);
+    EXPECT_TRUE(a.levels[l].distance_lo_mm == b.levels[l].distance_lo_mm);
+    EXPECT_TRUE(a.levels[l].distance_hi_mm == b.levels[l].distance_hi_mm);
     EXPECT_EQ(a.levels[l].owned_guns, b.levels[l].owned_guns);
   }
 }
@@ -549,6 +553,9 @@ TEST_F(DdsTransport, JobTaskAssignmentResultRoundTrip) {
   PatchTask bad = task;
   bad.target_mm.resize(3);
   EXPECT_THROW(coord->publish_task(bad), std::invalid_argument);
+  PatchTask empty_interval = task;
+  empty_interval.levels[0].distance_lo_mm[0] = 70;  // above its hi: a gun that cannot exist
+  EXPECT_THROW(coord->publish_task(empty_interval), std::invalid_argument);
 }
 
 TEST_F(DdsTransport, LateWorkerGetsJobTasksAndAssignment) {

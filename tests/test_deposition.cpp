@@ -197,6 +197,29 @@ TEST(Deposition, BadTablesFailWithOneClearLine) {
   expect_input_error(write_file("one.csv", "0,1\n"), "", "at least two rows");
 }
 
+TEST(Deposition, ABinaryTableIsQuotedShortAndPrintable) {
+  // An image given as the efficiency table: the message quotes a clipped, printable excerpt of
+  // the offending line, not kilobytes of raw bytes with line breaks and escapes in them.
+  std::string bytes = "\x89PNG,\r\n\x1b[2J,";  // a "header", then a line that clears a terminal
+  for (int i = 0; i < 4000; ++i) {
+    const char c = static_cast<char>((i * 37 + 11) % 256);
+    bytes.push_back(c == '\n' ? '\v' : c);  // carriage returns, form feeds, escapes: one long "line"
+  }
+  bytes += "\n";
+  DepositionOptions opt;
+  opt.efficiency_csv = write_file("image.csv", bytes);
+  try {
+    DepositionModel model(opt);
+    ADD_FAILURE() << "a binary table was accepted";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(e.kind(), ErrorKind::kInput);
+    EXPECT_NE(m.find("image.csv' line 2: not a number: '"), std::string::npos) << m;
+    EXPECT_LT(m.size(), 250u) << m;
+    for (const char c : m) EXPECT_TRUE(c >= ' ' && c < 127) << "byte " << static_cast<int>(static_cast<unsigned char>(c));
+  }
+}
+
 TEST(Deposition, OptionsValidate) {
   std::string why;
   EXPECT_TRUE(DepositionOptions{}.validate(&why));

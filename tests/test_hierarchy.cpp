@@ -36,6 +36,37 @@ PlanOptions coarse_options(SolverKind solver, int levels, int wls) {
   return o;
 }
 
+// The planner refuses parts without samples up front (budget.h); the solver underneath must
+// still survive them, and levels without guns, rather than read past an empty vector.
+TEST(Hierarchy, NoSamplesOrNoGunsDoNotCrash) {
+  const test::SmallProblem p = test::small_plane(60, 6, 9, 1);
+  const DepositionModel model(DepositionOptions{});
+  const VisibilityFn none = [](const GunLevel& level, const Eigen::VectorXd&, VisibilitySummary*) {
+    PairSet pairs;
+    pairs.offsets.assign(static_cast<std::size_t>(level.size()) + 1, 0);
+    return pairs;
+  };
+  const Points no_points(0, 3);
+  const Eigen::VectorXd no_target(0);
+  const std::vector<std::uint8_t> no_flags;
+  for (const SolverKind kind : {SolverKind::kLbfgsb, SolverKind::kDescent, SolverKind::kNone}) {
+    HierarchyOptions h = coarse_options(kind, 1, 2).hierarchy();
+    // Guns but no samples.
+    const HierarchyResult a = solve_hierarchy(model, {no_points, no_points, no_target, no_flags}, {p.guns}, none, h);
+    EXPECT_EQ(a.guns.size(), p.guns.size());
+    EXPECT_TRUE(a.guns.time_s.allFinite());
+    // Samples but a level without guns.
+    GunLevel empty;
+    empty.spacing_mm = 9;
+    empty.base.resize(0, 3);
+    empty.direction.resize(0, 3);
+    const std::vector<std::uint8_t> interior(static_cast<std::size_t>(p.samples.size()), 1);
+    const HierarchyResult b =
+        solve_hierarchy(model, {p.samples.position, p.samples.normal, p.target, interior}, {empty}, none, h);
+    EXPECT_EQ(b.guns.size(), 0);
+  }
+}
+
 TEST(Hierarchy, LevelsAreSolvedCoarseToFineWithTheCorrectionsReported) {
   const PlanResult r = plan(generate_shape(Shape::kPlane), coarse_options(SolverKind::kLbfgsb, 2, 0));
   ASSERT_EQ(r.hierarchy.levels.size(), 2u);

@@ -523,7 +523,8 @@ TEST(MeshIo, UnitWarnings) {
   load_mesh(write_bytes("huge.stl", binary_stl(square(1e6f), "huge")), {}, &big);     // 1 km
   load_mesh(write_bytes("fine.stl", binary_stl(square(100), "fine")), {}, &fine);
   ASSERT_EQ(small.warnings.size(), 1u);
-  EXPECT_NE(small.warnings[0].find("not in mm; use --unit-scale"), std::string::npos) << small.warnings[0];
+  EXPECT_NE(small.warnings[0].find("only 0.35 mm across"), std::string::npos) << small.warnings[0];
+  EXPECT_NE(small.warnings[0].find("--units m (350 mm)"), std::string::npos) << small.warnings[0];
   ASSERT_EQ(big.warnings.size(), 1u);
   EXPECT_NE(big.warnings[0].find("not in mm; use --unit-scale"), std::string::npos) << big.warnings[0];
   EXPECT_TRUE(fine.warnings.empty());
@@ -533,6 +534,27 @@ TEST(MeshIo, UnitWarnings) {
   MeshLoadReport scaled;
   load_mesh(tmp_path("tiny.stl"), o, &scaled);
   EXPECT_TRUE(scaled.warnings.empty());
+}
+
+TEST(MeshIo, UnitWarningsNameTheUnitsThatFit) {
+  // Each unit is named when it turns the largest extent into 20 mm – 50 m, metres first.
+  auto warning = [](float side, const char* name) {
+    MeshLoadReport r;
+    load_mesh(write_bytes(name, binary_stl(square(side), "units")), {}, &r);
+    return r.warnings.empty() ? std::string() : r.warnings[0];
+  };
+  const std::string half = warning(0.5f, "half.stl");  // 0.5 m; 12.7 mm in inches, 5 mm in cm
+  EXPECT_NE(half.find("--units m (500 mm)"), std::string::npos) << half;
+  EXPECT_EQ(half.find("--units in"), std::string::npos) << half;
+  EXPECT_EQ(half.find("--units cm"), std::string::npos) << half;
+  const std::string fifteen = warning(15, "fifteen.stl");  // 15 m, 381 mm, 150 mm: all three
+  EXPECT_LT(fifteen.find("--units m (15000 mm)"), fifteen.find("--units in (381 mm)")) << fifteen;
+  EXPECT_LT(fifteen.find("--units in (381 mm)"), fifteen.find("--units cm (150 mm)")) << fifteen;
+  const std::string speck = warning(0.01f, "speck.stl");  // 10 mm even in metres: no unit fits
+  EXPECT_NE(speck.find("check its units (--units, --unit-scale)"), std::string::npos) << speck;
+  EXPECT_EQ(warning(25, "plate25.stl"), "");
+  EXPECT_EQ(warning(40000, "hall.stl"), "");  // 40 m
+  EXPECT_NE(warning(2e5f, "town.stl").find("larger than any coating cell"), std::string::npos);
 }
 
 TEST(MeshIo, TopologyWarnings) {
@@ -677,6 +699,97 @@ TEST(MeshIoBadInput, OtherBrokenFiles) {
   expect_input_error(write_bytes("all_degenerate.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n2 0 0\n3 0 1 2\n"), "degenerate");
 }
 
+// A count larger than the file can hold ends when the bytes do, without allocating for it.
+TEST(MeshIoBadInput, HugeCountsAreRefusedAtOnce) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string tri = "property float x\nproperty float y\nproperty float z\nelement face 1\n"
+                          "property list uchar int vertex_indices\nend_header\n";
+  // An element without properties takes no bytes: any count is harmless, 2^64 - 1 included.
+  MeshLoadReport r;
+  const Mesh m = load_mesh(write_bytes("empty_element.ply", "ply\nformat ascii 1.0\nelement marker 18446744073709551615\n"
+                                                            "element vertex 3\n" + tri + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+                           {}, &r);
+  EXPECT_EQ(m.num_faces(), 1);
+  // An element with properties promising more items than the bytes left could hold.
+  std::string bin = "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\n" + tri;
+  for (const float c : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) append(bin, c);
+  expect_input_error(write_bytes("huge_vertex.ply", bin),
+                     "file is truncated (expected 1000000000 vertices, found 3)");
+  expect_input_error(write_bytes("huge_ascii.ply", "ply\nformat ascii 1.0\nelement vertex 3\n" +
+                                                       tri.substr(0, tri.find("element face")) + "element face 4294967295\n" +
+                                                       tri.substr(tri.find("property list")) + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+                     "file is truncated (expected 4294967295 faces, found 1)");
+  expect_input_error(write_bytes("huge.off", "OFF\n2147483647 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+                     "file is truncated (expected 2147483647 vertices, found 4)");
+  expect_input_error(write_bytes("huge2.off", "OFF\n9223372036854775807 1 0\n0 0 0\n"), "too many vertices or faces");
+  std::string stl = binary_stl(square(10), "huge count");
+  const std::uint32_t many = 0xffffffffu;
+  std::memcpy(&stl[80], &many, 4);
+  expect_input_error(write_bytes("huge_count.stl", stl), "file is truncated (expected 4294967295 triangles, found 2)");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 2.0);
+}
+
+TEST(MeshIoBadInput, GltfOutOfRangeIndexIsAnError) {
+  // The square of GltfNodeTransformsAreApplied with index 7 of 4 vertices: assimp would drop the
+  // face and say so only in its log.
+  std::string buf;
+  for (std::uint16_t i : {0, 1, 2, 0, 2, 7}) append(buf, i);
+  for (float c : {0.f, 0.f, 0.f, 100.f, 0.f, 0.f, 100.f, 100.f, 0.f, 0.f, 100.f, 0.f}) append(buf, c);
+  const std::string gltf = R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+    "nodes": [{"mesh": 0}], "meshes": [{"primitives": [{"attributes": {"POSITION": 1}, "indices": 0}]}],
+    "buffers": [{"byteLength": 60, "uri": "data:application/octet-stream;base64,)" +
+                           base64(buf) + R"("}],
+    "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 12, "target": 34963},
+                    {"buffer": 0, "byteOffset": 12, "byteLength": 48, "target": 34962}],
+    "accessors": [{"bufferView": 0, "componentType": 5123, "count": 6, "type": "SCALAR"},
+                  {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC3",
+                   "min": [0, 0, 0], "max": [100, 100, 0]}]})";
+  expect_input_error(write_bytes("range.gltf", gltf), "some faces refer to vertices that do not exist");
+}
+
+// A 20 × 20 grid of 5 mm cells (441 vertices) as ASCII PLY, vertex `v` moved to z.
+std::string grid_ply(int v, double z) {
+  std::string out = "ply\nformat ascii 1.0\nelement vertex 441\nproperty double x\nproperty double y\n"
+                    "property double z\nelement face 800\nproperty list uchar int vertex_indices\nend_header\n";
+  for (int j = 0; j <= 20; ++j)
+    for (int i = 0; i <= 20; ++i)
+      out += std::to_string(5 * i) + " " + std::to_string(5 * j) + " " + (21 * j + i == v ? std::to_string(z) : "0") + "\n";
+  for (int j = 0; j < 20; ++j)
+    for (int i = 0; i < 20; ++i) {
+      const int a = 21 * j + i;
+      out += "3 " + std::to_string(a) + " " + std::to_string(a + 1) + " " + std::to_string(a + 22) + "\n";
+      out += "3 " + std::to_string(a) + " " + std::to_string(a + 22) + " " + std::to_string(a + 21) + "\n";
+    }
+  return out;
+}
+
+TEST(MeshIoBadInput, AVertexFarOutsideThePartIsACorruptCoordinate) {
+  // 1e11 mm: what a flipped exponent bit makes of a coordinate. Left in, it would make every
+  // other triangle "degenerate" against the bounding box and the rest slivers kilometres long.
+  expect_input_error(write_bytes("spike.ply", grid_ply(200, 1e11)),
+                     "vertex 200 (numbered from 0) at (55, 45, 1e+11) lies 1e+11 units outside the rest of the part, "
+                     "which is 100 across: a corrupt coordinate?");
+  expect_input_error(write_bytes("spike2.ply", grid_ply(7, -2e4)), "vertex 7 (numbered from 0)");
+  // Through assimp (STL, de-indexed) the message names the triangle.
+  std::vector<Tri> tris;
+  for (int j = 0; j < 10; ++j)
+    for (int i = 0; i < 10; ++i)
+      for (Tri t : square(10)) {
+        for (auto& p : t) p[0] += 10.f * i, p[1] += 10.f * j;
+        tris.push_back(t);
+      }
+  tris[57][2][2] = 1e11f;
+  expect_input_error(write_bytes("spike.stl", binary_stl(tris, "spike")),
+                     "a corner of triangle 57 (numbered from 0) at (80, 30, 99999997952) lies");
+  // Five times the part's size away is odd but possible (a bracket on a long arm): it loads.
+  const Mesh m = load_mesh(write_bytes("arm.ply", grid_ply(7, 500)));
+  EXPECT_EQ(m.num_faces(), 800);
+  // A finite coordinate that the unit scale makes infinite.
+  MeshLoadOptions o;
+  o.unit_scale = 1e307;
+  expect_input_error(write_bytes("overflow.ply", grid_ply(7, 50)), "overflows to infinity", o);
+}
+
 // ---- real meshes (../shared/data) ----
 
 std::string shared_mesh(const char* name) {
@@ -703,9 +816,11 @@ TEST(MeshIoRealMeshes, FandiskIsClosed) {
   EXPECT_EQ(r.boundary_edges, 0);
   EXPECT_EQ(r.non_manifold_edges, 0);
   EXPECT_EQ(r.inconsistently_oriented_edges, 0);
-  // Unitless, 1.45 across: read as mm, and just above the 1 mm that would warn.
-  EXPECT_NEAR(r.bounds_mm.diagonal().norm(), 1.45, 0.01);
-  EXPECT_TRUE(r.warnings.empty()) << r.warnings.front();
+  // Unitless, 1 across: read as mm, far smaller than a sprayed part, so the loader says which
+  // units would make it one.
+  EXPECT_NEAR(r.bounds_mm.sizes().maxCoeff(), 1.0, 0.01);
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_NE(r.warnings[0].find("--units m (1000 mm)"), std::string::npos) << r.warnings[0];
 }
 
 TEST(MeshIoRealMeshes, AlstomIsOpen) {
@@ -733,6 +848,16 @@ TEST(MeshIoRealMeshes, DtcHullWeldsClosed) {
   EXPECT_EQ(r.non_manifold_edges, 0);
   EXPECT_EQ(r.inconsistently_oriented_edges, 0);
   EXPECT_NEAR(r.bounds_mm.sizes().x(), 6.28, 0.01);
+  // A 6.3 m hull stored in metres: the warning names --units m first.
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_NE(r.warnings[0].find("only 6.28 mm across"), std::string::npos) << r.warnings[0];
+  EXPECT_NE(r.warnings[0].find("if it is in metres use --units m (6276 mm)"), std::string::npos) << r.warnings[0];
+  // Read in metres it is a hull, and nothing is said.
+  MeshLoadOptions metres;
+  metres.unit_scale = 1000;
+  MeshLoadReport rm;
+  load_mesh(path, metres, &rm);
+  EXPECT_TRUE(rm.warnings.empty()) << rm.warnings.front();
 }
 
 }  // namespace

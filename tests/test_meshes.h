@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <numbers>
+#include <utility>
+#include <vector>
 
 #include "sprayplan/mesh.h"
 
@@ -92,6 +94,84 @@ inline Mesh with_overhang(Mesh plate, double height = 20) {
   plate.faces.conservativeResize(plate.num_faces() + 1, 3);
   plate.faces.row(plate.num_faces() - 1) << v0, v0 + 1, v0 + 2;
   return plate;
+}
+
+}  // namespace sprayplan::test
+
+namespace sprayplan::test {
+
+/// A closed axis-aligned box [lo, hi], each face a grid of cells of about `edge` mm, normals
+/// pointing out of the box (vertices are not shared between faces: weld if needed).
+inline Mesh box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double edge) {
+  Mesh out;
+  std::vector<Eigen::Vector3d> verts;
+  std::vector<Eigen::Vector3i> faces;
+  const Eigen::Vector3d size = hi - lo;
+  // Face (axis, side): u and v axes chosen so that u × v points outward.
+  for (int axis = 0; axis < 3; ++axis)
+    for (int side = 0; side < 2; ++side) {
+      int u = (axis + 1) % 3, v = (axis + 2) % 3;
+      if (side == 0) std::swap(u, v);
+      const int nu = std::max(1, static_cast<int>(std::lround(size[u] / edge)));
+      const int nv = std::max(1, static_cast<int>(std::lround(size[v] / edge)));
+      const int first = static_cast<int>(verts.size());
+      for (int j = 0; j <= nv; ++j)
+        for (int i = 0; i <= nu; ++i) {
+          Eigen::Vector3d p;
+          p[axis] = side ? hi[axis] : lo[axis];
+          p[u] = lo[u] + size[u] * i / nu;
+          p[v] = lo[v] + size[v] * j / nv;
+          verts.push_back(p);
+        }
+      for (int j = 0; j < nv; ++j)
+        for (int i = 0; i < nu; ++i) {
+          const int a = first + j * (nu + 1) + i, b = a + 1, c = a + nu + 1, d = c + 1;
+          faces.emplace_back(a, b, d);
+          faces.emplace_back(a, d, c);
+        }
+    }
+  out.vertices.resize(static_cast<Index>(verts.size()), 3);
+  for (size_t k = 0; k < verts.size(); ++k) out.vertices.row(static_cast<Index>(k)) = verts[k];
+  out.faces.resize(static_cast<Index>(faces.size()), 3);
+  for (size_t k = 0; k < faces.size(); ++k) out.faces.row(static_cast<Index>(k)) = faces[k];
+  return out;
+}
+
+/// Merges vertices closer than `tol` (the boxes above repeat their edge vertices).
+inline Mesh welded(const Mesh& m, double tol = 1e-9) {
+  Mesh out;
+  std::vector<Index> map(static_cast<size_t>(m.num_vertices()));
+  std::vector<Eigen::Vector3d> kept;
+  for (Index v = 0; v < m.num_vertices(); ++v) {
+    Index found = -1;
+    for (size_t k = 0; k < kept.size() && found < 0; ++k)
+      if ((kept[k] - m.vertices.row(v).transpose()).norm() < tol) found = static_cast<Index>(k);
+    if (found < 0) found = static_cast<Index>(kept.size()), kept.emplace_back(m.vertices.row(v));
+    map[v] = found;
+  }
+  out.vertices.resize(static_cast<Index>(kept.size()), 3);
+  for (size_t k = 0; k < kept.size(); ++k) out.vertices.row(static_cast<Index>(k)) = kept[k];
+  out.faces.resize(m.num_faces(), 3);
+  for (Index f = 0; f < m.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) out.faces(f, k) = map[m.faces(f, k)];
+  return out;
+}
+
+/// Appends b's vertices and faces to a.
+inline Mesh joined(Mesh a, const Mesh& b) {
+  const Index v0 = a.num_vertices(), f0 = a.num_faces();
+  a.vertices.conservativeResize(v0 + b.num_vertices(), 3);
+  a.vertices.bottomRows(b.num_vertices()) = b.vertices;
+  a.faces.conservativeResize(f0 + b.num_faces(), 3);
+  a.faces.bottomRows(b.num_faces()) = b.faces.array() + v0;
+  return a;
+}
+
+/// Signed volume of a closed mesh (positive when its normals point outward).
+inline double signed_volume(const Mesh& m) {
+  double v = 0;
+  for (Index f = 0; f < m.num_faces(); ++f) v += m.corner(f, 0).dot(m.corner(f, 1).cross(m.corner(f, 2))) / 6;
+  return v;
 }
 
 }  // namespace sprayplan::test

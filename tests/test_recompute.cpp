@@ -11,6 +11,9 @@
 
 #include "cli_runner.h"
 #include "sprayplan/mesh_io.h"
+#include "sprayplan/planner.h"
+#include "sprayplan/recompute.h"
+#include "sprayplan/surface_query.h"
 #include "test_meshes.h"
 
 namespace sprayplan {
@@ -128,6 +131,28 @@ TEST(Recompute, UChannelWithOcclusionAndFlip) {
   double worst = 0;
   // Embree works in float: a pair grazing an occluder's edge may flip; allow one sample in 200.
   EXPECT_GE(recompute(dir + "/channel.ply", dir + "/out", &worst), 0.995) << "worst relative difference " << worst;
+}
+
+TEST(RecomputeCheck, TheRunsOwnCheckAgreesAndCatchesAWrongThickness) {
+  // The overhang shades part of the plate: occlusion enters the check too.
+  const Mesh m = test::with_overhang(test::grid_plane(120, 120, 5), 45);
+  PlanOptions o;
+  o.sample_spacing_mm = 6;
+  o.gun_spacing_mm = 7;
+  o.levels = 1;
+  o.max_iterations = 20;
+  o.wls_rounds = 0;
+  o.dense_factor = 0;
+  const PlanResult r = plan(m, o);
+  EXPECT_EQ(r.recompute.points, 200);
+  EXPECT_LT(r.recompute.max_abs_diff_over_target, 1e-6);
+  const SurfaceQuery q(r.mesh);
+  Eigen::VectorXd wrong = r.samples.thickness_mm;
+  wrong[0] += 0.02 * r.samples.target_mm[0];  // sample 0 is always among the checked
+  const RecomputeSummary s = recompute_check(q, *r.model, r.guns, r.samples.points.position, r.samples.points.normal,
+                                             r.samples.target_mm, wrong);
+  EXPECT_NEAR(s.max_abs_diff_over_target, 0.02, 1e-6);
+  EXPECT_EQ(s.worst_point, 0);
 }
 
 }  // namespace

@@ -109,8 +109,9 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
   std::vector<PairsBySample> seen_by(static_cast<size_t>(nlev));
   PairSet finest_pairs;
   for (int l = nlev >= 2 ? 1 : 0; l < nlev; ++l) {
-    const Eigen::VectorXd d = Eigen::VectorXd::Constant(levels[l].size(), d_mid);
-    PairSet p = compute_visibility(index, levels[l].base, levels[l].direction, d, vis, *setup.backend);
+    const Eigen::VectorXd d = clamp_to(levels[l].interval, Eigen::VectorXd::Constant(levels[l].size(), d_mid));
+    PairSet p = compute_visibility(index, levels[l].base, levels[l].direction, d, vis, *setup.backend, nullptr,
+                                   levels[l].interval);
     seen_by[l] = transpose(p, m);
     if (l == nlev - 1) finest_pairs = std::move(p);
   }
@@ -123,7 +124,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
   oo.cd = o.cd;
   oo.ct = o.ct;
   const int patch_first = nlev >= 2 ? 1 : 0;
-  Eigen::VectorXd bg_d = Eigen::VectorXd::Constant(n, d_mid), bg_t;
+  Eigen::VectorXd bg_d = clamp_to(finest.interval, Eigen::VectorXd::Constant(n, d_mid)), bg_t;
   Eigen::VectorXd start_d, start_t;
   double start_scale = 1;
   Objective finest_objective(*r.model, samples.points.position, samples.points.normal, samples.target_mm, finest.base,
@@ -132,9 +133,8 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     notice(progress, "coarse level");
     HierarchyOptions h = o.hierarchy();
     h.wls_rounds = 0;
-    const VisibilityFn visibility = [&](const Points& base, const Points& dir, const Eigen::VectorXd& d,
-                                        VisibilitySummary* sum) {
-      return compute_visibility(index, base, dir, d, vis, *setup.backend, sum);
+    const VisibilityFn visibility = [&](const GunLevel& level, const Eigen::VectorXd& d, VisibilitySummary* sum) {
+      return compute_visibility(index, level.base, level.direction, d, vis, *setup.backend, sum, level.interval);
     };
     const HierarchyResult coarse = solve_hierarchy(
         *r.model, {samples.points.position, samples.points.normal, samples.target_mm, samples.interior, nullptr},
@@ -144,6 +144,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     start_scale = static_cast<double>(levels[0].size()) / levels[1].size();
     Eigen::VectorXd t_interp;
     transfer_level(levels[0].base, coarse.guns.distance_mm, coarse.guns.time_s, finest.base, bg_d, t_interp);
+    bg_d = clamp_to(finest.interval, bg_d);
     bg_t = (static_cast<double>(levels[0].size()) / n) * t_interp;
     finest_objective.hold_means(bg_d, bg_t);
     bg_t *= finest_objective.best_time_scale(bg_d, bg_t);
@@ -236,11 +237,16 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
       tl.base.resize(k, 3);
       tl.direction.resize(k, 3);
       tl.on_strip.resize(static_cast<size_t>(k));
+      tl.distance_lo_mm.resize(k);
+      tl.distance_hi_mm.resize(k);
+      const bool own_interval = levels[l].interval.size() == nl;
       for (Index q = 0; q < k; ++q) {
         const Index j = tl.gun_ids[q];
         tl.base.row(q) = levels[l].base.row(j);
         tl.direction.row(q) = levels[l].direction.row(j);
         tl.on_strip[q] = levels[l].on_strip[j];
+        tl.distance_lo_mm[q] = own_interval ? levels[l].interval.lo_mm[j] : o.distance_min_mm;
+        tl.distance_hi_mm[q] = own_interval ? levels[l].interval.hi_mm[j] : o.distance_max_mm;
       }
       if (l == nlev - 1) {
         rep.owned_guns = tl.owned_guns;
@@ -434,7 +440,8 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
   global.guns = n;
   if (np > 1 && options_.global_iterations > 0) {
     notice(progress, "global descent");
-    const PairSet pairs = compute_visibility(index, finest.base, finest.direction, d, vis, *setup.backend, &global.visibility);
+    const PairSet pairs =
+        compute_visibility(index, finest.base, finest.direction, d, vis, *setup.backend, &global.visibility, finest.interval);
     global.pairs = pairs.size();
     Objective obj(*r.model, samples.points.position, samples.points.normal, samples.target_mm, finest.base,
                   finest.direction, pairs, oo);
@@ -445,7 +452,8 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
       if (progress) progress({"global descent", nlev - 1, nlev, 0, rec.iteration, rec.terms.z, 0});
       return true;
     };
-    const Bounds bounds{o.distance_min_mm, o.distance_max_mm, {}};
+    Bounds bounds{o.distance_min_mm, o.distance_max_mm, {}, {}, {}};
+    if (finest.interval.size() == n) bounds.d_lo = finest.interval.lo_mm, bounds.d_hi = finest.interval.hi_mm;
     global.solve = minimise(obj, d, t, bounds, so);
     dr.global = global.solve;
     // The patches' weights came from patch-local residuals; rounds on the whole workpiece
@@ -468,7 +476,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
   r.hierarchy.levels.clear();
   if (patch_first) r.hierarchy.levels.push_back(dr.coarse);
   r.hierarchy.levels.push_back(global);
-  r.guns = GunState{finest.base, finest.direction, d, t};
+  r.guns = GunState{finest.base, finest.direction, d, t, finest.interval};
   r.on_strip = finest.on_strip;
   r.timings_s.emplace_back("decomposition", dr.decomposition_s);
   r.timings_s.emplace_back("patches", dr.patches_s);

@@ -5,6 +5,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "mesh_io_internal.h"
 #include "sprayplan/error.h"
 
 namespace sprayplan {
@@ -42,7 +43,8 @@ void read_table(const std::string& path, const char* what, std::vector<double>& 
                          std::string(end_b).find_first_not_of(" \t,") == std::string::npos;
     if (!numeric) {
       if (x.empty() && number == 1) continue;  // a header
-      throw input_error(where() + ": not a number: '" + line + "'");
+      // Clipped and printable: a binary file's "line" can be megabytes of control bytes.
+      throw input_error(where() + ": not a number: '" + io::quote_token(line) + "'");
     }
     if (!std::isfinite(va) || !std::isfinite(vb)) throw input_error(where() + ": values must be finite");
     if (!x.empty() && !(va > x.back())) throw input_error(where() + ": the angle column must increase strictly");

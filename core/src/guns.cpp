@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "sprayplan/creases.h"
 #include "sprayplan/random.h"
 
 namespace sprayplan {
@@ -40,11 +41,37 @@ Points smoothed_vertex_directions(const Mesh& mesh, const MeshTopology& topo, in
   return n;
 }
 
-GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double width, int smoothing) {
+GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double width, int smoothing,
+                             double crease_angle_deg) {
   GunSurface s;
   s.workpiece_faces = mesh.num_faces();
   s.strip_width_mm = width;
   const Points dirs = smoothed_vertex_directions(mesh, topo, smoothing);
+  // The same smoothing on the mesh cut open along its creases: one vertex per corner group.
+  Index groups = 0;
+  const std::vector<Index> group = corner_groups(mesh, topo, crease_angle_deg, &groups);
+  s.crease_edges = static_cast<Index>(crease_edges(mesh, topo, crease_angle_deg).size());
+  Points group_dirs;
+  {
+    Mesh split;
+    split.vertices.resize(groups, 3);
+    split.faces.resize(mesh.num_faces(), 3);
+    for (Index f = 0; f < mesh.num_faces(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        split.faces(f, k) = group[3 * f + k];
+        split.vertices.row(group[3 * f + k]) = mesh.vertices.row(mesh.faces(f, k));
+      }
+    group_dirs = smoothed_vertex_directions(split, build_topology(split), smoothing);
+  }
+  std::vector<Eigen::Vector3d> corner_dirs;
+  corner_dirs.reserve(static_cast<size_t>(mesh.num_faces()) * 3);
+  for (Index f = 0; f < mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) corner_dirs.emplace_back(group_dirs.row(group[3 * f + k]));
+  auto corner_dir = [&](Index f, Index v) -> Eigen::Vector3d {
+    for (int k = 0; k < 3; ++k)
+      if (mesh.faces(f, k) == v) return group_dirs.row(group[3 * f + k]);
+    return dirs.row(v);
+  };
   std::vector<Eigen::Vector3d> verts;
   std::vector<Eigen::Vector3d> vdirs;
   std::vector<std::array<Index, 3>> faces;
@@ -137,8 +164,12 @@ GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double 
         // The quad lies to the right of a -> b, so it runs b -> a to match the face's winding.
         faces.push_back({loop[j], loop[i], outer[i]});
         faces.push_back({loop[j], outer[i], outer[j]});
-        source.push_back(topo.boundary_edge_faces[edges[i]]);
-        source.push_back(topo.boundary_edge_faces[edges[i]]);
+        const Index from = topo.boundary_edge_faces[edges[i]];
+        source.push_back(from);
+        source.push_back(from);
+        // The strip continues its boundary face: its guns take that face's side of any crease.
+        const Eigen::Vector3d di = corner_dir(from, loop[i]), dj = corner_dir(from, loop[j]);
+        for (const Eigen::Vector3d& v : {dj, di, di, dj, di, dj}) corner_dirs.push_back(v);
       }
     }
   }
@@ -148,6 +179,8 @@ GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double 
     s.mesh.vertices.row(static_cast<Index>(v)) = verts[v];
     s.vertex_directions.row(static_cast<Index>(v)) = vdirs[v];
   }
+  s.corner_directions.resize(static_cast<Index>(corner_dirs.size()), 3);
+  for (size_t c = 0; c < corner_dirs.size(); ++c) s.corner_directions.row(static_cast<Index>(c)) = corner_dirs[c];
   s.mesh.faces.resize(static_cast<Index>(faces.size()), 3);
   for (size_t f = 0; f < faces.size(); ++f)
     for (int k = 0; k < 3; ++k) s.mesh.faces(static_cast<Index>(f), k) = faces[f][k];
@@ -172,12 +205,33 @@ double GunLayoutOptions::spacing(int level) const {
   return finest_spacing_mm * std::pow(std::sqrt(2.0), levels - 1 - level);
 }
 
+GunLevel GunLevel::select(const std::vector<Index>& keep) const {
+  GunLevel g;
+  g.spacing_mm = spacing_mm;
+  g.turk = turk;
+  g.admissibility = admissibility;
+  const Index n = static_cast<Index>(keep.size());
+  g.base.resize(n, 3);
+  g.direction.resize(n, 3);
+  for (Index k = 0; k < n; ++k) {
+    g.base.row(k) = base.row(keep[k]);
+    g.direction.row(k) = direction.row(keep[k]);
+    if (!on_strip.empty()) g.on_strip.push_back(on_strip[keep[k]]);
+    if (!workpiece_face.empty()) g.workpiece_face.push_back(workpiece_face[keep[k]]);
+  }
+  g.interval = interval.select(keep);
+  return g;
+}
+
 Points interpolate_directions(const GunSurface& surface, const SurfacePoints& pts) {
   Points n(pts.size(), 3);
   for (Index i = 0; i < pts.size(); ++i) {
     const Index f = pts.face[i];
     Eigen::RowVector3d d = Eigen::RowVector3d::Zero();
-    for (int k = 0; k < 3; ++k) d += pts.barycentric(i, k) * surface.vertex_directions.row(surface.mesh.faces(f, k));
+    const bool corners = surface.corner_directions.rows() == 3 * surface.mesh.num_faces();
+    for (int k = 0; k < 3; ++k)
+      d += pts.barycentric(i, k) * (corners ? surface.corner_directions.row(3 * f + k)
+                                            : surface.vertex_directions.row(surface.mesh.faces(f, k)));
     const double len = d.norm();
     n.row(i) = len > 0 ? Eigen::RowVector3d(d / len) : Eigen::RowVector3d(pts.normal.row(i));
   }

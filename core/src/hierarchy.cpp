@@ -1,6 +1,7 @@
 #include "sprayplan/hierarchy.h"
 #include "sprayplan/stopwatch.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -14,6 +15,19 @@ namespace {
 
 double max_rel_error(const Eigen::VectorXd& a, const Eigen::VectorXd& s) {
   return a.size() ? ((a - s).array() / s.array()).abs().maxCoeff() : 0.0;
+}
+
+/// 1 for the samples that at least one pair reaches.
+std::vector<std::uint8_t> reached(const PairSet& pairs, Index samples) {
+  std::vector<std::uint8_t> r(static_cast<size_t>(samples), 0);
+  for (Index i : pairs.samples) r[static_cast<size_t>(i)] = 1;
+  return r;
+}
+
+Eigen::VectorXd mask_weights(const std::vector<std::uint8_t>& reach) {
+  Eigen::VectorXd w(static_cast<Index>(reach.size()));
+  for (size_t i = 0; i < reach.size(); ++i) w[static_cast<Index>(i)] = reach[i] ? 1.0 : 0.0;
+  return w;
 }
 }  // namespace
 
@@ -43,8 +57,10 @@ WlsOutcome weighted_rounds(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& 
                            Eigen::VectorXd w, const SolverSummary& first, int rounds, const HierarchyOptions& opt,
                            const Bounds& bounds, const std::function<bool(int, const IterationRecord&)>& report) {
   const Eigen::VectorXd& S = obj.target();
+  const std::vector<std::uint8_t> reach = reached(obj.pairs(), obj.num_samples());
   std::vector<std::uint8_t> inner = interior;
-  if (std::find(inner.begin(), inner.end(), 1) == inner.end()) inner.assign(inner.size(), 1);
+  for (size_t i = 0; i < inner.size(); ++i) inner[i] = inner[i] && reach[i];
+  if (std::find(inner.begin(), inner.end(), 1) == inner.end()) inner = reach;
   WlsOutcome out;
   obj.set_weights(w);
   Eigen::VectorXd a = obj.thickness(d, t);
@@ -61,10 +77,16 @@ WlsOutcome weighted_rounds(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& 
   double best_max = r0.interior_max_abs_rel_error;
   for (int round = 1; round <= rounds; ++round) {
     Eigen::VectorXd raw = (w.array() * (S - a).array().abs()).matrix();
-    const double mean = raw.mean();
+    Index active = 0;
+    double sum = 0;
+    for (Index i = 0; i < raw.size(); ++i)
+      if (reach[static_cast<size_t>(i)]) ++active, sum += raw[i];
+    const double mean = active ? sum / active : 0.0;
     if (!(mean > 0)) break;  // already exact
     raw = raw.cwiseMax(opt.wls_weight_min * mean).cwiseMin(opt.wls_weight_max * mean);
-    w = raw / raw.mean();
+    for (Index i = 0; i < raw.size(); ++i)
+      if (!reach[static_cast<size_t>(i)]) raw[i] = 0;
+    w = raw * (static_cast<double>(active) / raw.sum());
     obj.set_weights(w);
     SolverOptions so = opt.solver;
     so.max_iterations = opt.wls_max_iterations;
@@ -112,7 +134,6 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
   const bool solving = opt.solver.kind != SolverKind::kNone;
   const int first = solving ? 0 : nlev - 1;
   const double d_mid = 0.5 * (opt.distance_min_mm + opt.distance_max_mm);
-  Bounds bounds{opt.distance_min_mm, opt.distance_max_mm, {}};
   Eigen::VectorXd d, t, prev_d, prev_t;
   const Points* prev_base = nullptr;
   const Eigen::VectorXd& S = samples.target_mm;
@@ -126,6 +147,8 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     rep.level = l;
     rep.spacing_mm = level.spacing_mm;
     rep.guns = n;
+    Bounds bounds{opt.distance_min_mm, opt.distance_max_mm, {}, {}, {}};
+    if (level.interval.size() == n) bounds.d_lo = level.interval.lo_mm, bounds.d_hi = level.interval.hi_mm;
     Eigen::VectorXd t_interp;
     const bool transferred = prev_base || (start && l == first);
     if (prev_base) {
@@ -138,10 +161,18 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     } else {
       d = Eigen::VectorXd::Constant(n, d_mid);
     }
-    const PairSet pairs = visibility(level.base, level.direction, d, &rep.visibility);
+    // The paper's start and the transferred distances, inside each gun's own interval.
+    for (Index j = 0; j < n; ++j) d[j] = std::clamp(d[j], bounds.lo(j), bounds.hi(j));
+    const PairSet pairs = visibility(level, d, &rep.visibility);
     rep.pairs = pairs.size();
     Objective obj(model, samples.position, samples.normal, S, level.base, level.direction, pairs, opt.objective);
     if (samples.background_mm) obj.set_background(*samples.background_mm);
+    const std::vector<std::uint8_t> reach = reached(pairs, static_cast<Index>(S.size()));
+    rep.unreached_samples = static_cast<Index>(std::count(reach.begin(), reach.end(), 0));
+    // Unreachable samples add a constant to Z_e that no gun can lower; left in, it would only
+    // blunt the relative stopping test. They weigh nothing.
+    const Eigen::VectorXd level_weights = mask_weights(reach);
+    obj.set_weights(level_weights);
 
     auto report = [&](const std::string& phase, int round, const IterationRecord& r) {
       if (progress) progress({phase, l, nlev, round, r.iteration, r.terms.z, max_rel_error(obj.last_thickness(), S)});
@@ -176,7 +207,7 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     }
 
     if (l == nlev - 1) {
-      WlsOutcome w = weighted_rounds(obj, d, t, interior, Eigen::VectorXd::Ones(S.size()), rep.solve,
+      WlsOutcome w = weighted_rounds(obj, d, t, interior, level_weights, rep.solve,
                                      solving ? opt.wls_rounds : 0, opt, bounds,
                                      [&](int round, const IterationRecord& r) { return report("wls", round, r); });
       result.wls = std::move(w.rounds);
@@ -191,7 +222,7 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     prev_t = t;
   }
   const GunLevel& finest = levels.back();
-  result.guns = GunState{finest.base, finest.direction, d, t};
+  result.guns = GunState{finest.base, finest.direction, d, t, finest.interval};
   return result;
 }
 

@@ -14,6 +14,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -27,6 +28,7 @@
 #include <vector>
 
 #include "mesh_io_internal.h"
+#include "sprayplan/atomic_file.h"
 #include "sprayplan/error.h"
 
 namespace sprayplan {
@@ -47,16 +49,10 @@ std::string quote_token(std::string_view token) {
 }
 
 void write_file(const std::string& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw environment_error("cannot write '" + path + "': " + std::strerror(errno));
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  out.close();
-  if (!out) {
-    const int err = errno;
-    std::error_code ignored;
-    std::filesystem::remove(path, ignored);  // a half-written mesh is worse than none
-    throw environment_error("cannot write '" + path + "': " + (err ? std::strerror(err) : "write failed"));
-  }
+  // A half-written mesh is worse than none, and one that replaced a good file worse still.
+  AtomicFile out(path);
+  out.write(bytes);
+  out.commit();
 }
 
 namespace {
@@ -246,6 +242,90 @@ std::string count_text(std::size_t n, const char* one, const char* many) {
   return std::to_string(n) + " " + (n == 1 ? one : many);
 }
 
+std::string short_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, std::abs(v) >= 100 && std::abs(v) < 1e7 ? "%.0f" : "%.3g", v);
+  return buf;
+}
+
+// Meshes are read as mm (SPEC §1), and files in other units are common: CAD and glTF export
+// metres, older tools inches. A part under kSmallPartMm across is smaller than one spray
+// footprint (2R ≈ 32 mm at the defaults) and far more likely in another unit, so the warning
+// names each unit that would make it a part of plausible size (kPlausibleMm), metres first as
+// the most common; above kLargePartMm (100 m) no coating cell fits it.
+std::string unit_warning(double extent_mm, const std::string& format) {
+  constexpr double kSmallPartMm = 20, kLargePartMm = 1e5;
+  constexpr double kPlausibleMm[2] = {20, 5e4};
+  if (extent_mm > kLargePartMm) {
+    return "the part is " + short_number(extent_mm) + " mm (" + short_number(extent_mm / 1000) +
+           " m) across, larger than any coating cell: the mesh looks like it is not in mm; use --unit-scale";
+  }
+  if (!(extent_mm < kSmallPartMm)) return {};
+  struct Unit {
+    const char *option, *name;
+    double factor;
+  };
+  std::string options;
+  for (const Unit u : {Unit{"m", "metres", 1000}, Unit{"in", "inches", 25.4}, Unit{"cm", "cm", 10}}) {
+    const double e = extent_mm * u.factor;
+    if (e < kPlausibleMm[0] || e > kPlausibleMm[1]) continue;
+    options += std::string(options.empty() ? "if it is in " : ", in ") + u.name + " use --units " + u.option + " (" +
+               short_number(e) + " mm)";
+  }
+  std::string w = "the part is only " + short_number(extent_mm) + " mm across: the file is probably not in mm; " +
+                  (options.empty() ? "check its units (--units, --unit-scale)" : options);
+  if (format == "gltf" || format == "glb") w += " (glTF is in metres by convention)";
+  return w;
+}
+
+// A vertex far outside the bulk of the others is the signature of a corrupt coordinate (a flipped
+// exponent bit). Left in, it would make every other triangle "degenerate" against the part's
+// size and be dropped, and its own triangles slivers metres long that face each other, which
+// the planner would sample and see with billions of pairs. The bulk is the box of the
+// 0.5–99.5 % quantiles of each coordinate over the referenced vertices; "far" is farther from
+// it than kOutlierFactor times its largest extent. Meshes of fewer than kOutlierMinVertices
+// vertices have no meaningful quantiles and are not judged.
+constexpr double kOutlierFactor = 10;
+constexpr std::size_t kOutlierMinVertices = 200;
+
+void check_outliers(const RawMesh& raw) {
+  const std::size_t nv = raw.xyz.size() / 3;
+  std::vector<char> used(nv, 0);
+  for (const Index i : raw.triangles) used[static_cast<std::size_t>(i)] = 1;
+  std::vector<std::size_t> ids;
+  for (std::size_t v = 0; v < nv; ++v)
+    if (used[v]) ids.push_back(v);
+  if (ids.size() < kOutlierMinVertices) return;
+  Eigen::Vector3d lo, hi;
+  std::vector<double> c(ids.size());
+  for (int k = 0; k < 3; ++k) {
+    for (std::size_t i = 0; i < ids.size(); ++i) c[i] = raw.xyz[3 * ids[i] + static_cast<std::size_t>(k)];
+    const auto at = [&](double q) {
+      const auto it = c.begin() + static_cast<std::ptrdiff_t>(q * static_cast<double>(c.size() - 1));
+      std::nth_element(c.begin(), it, c.end());
+      return *it;
+    };
+    lo[k] = at(0.005);
+    hi[k] = at(0.995);
+  }
+  const Eigen::AlignedBox3d bulk(lo, hi);
+  const double size = bulk.sizes().maxCoeff();
+  if (!(size > 0)) return;
+  for (const std::size_t v : ids) {
+    const double* p = &raw.xyz[3 * v];
+    const double out = bulk.exteriorDistance(Eigen::Vector3d(p[0], p[1], p[2]));
+    if (out <= kOutlierFactor * size) continue;
+    std::string what = "vertex " + std::to_string(v) + " (numbered from 0)";
+    if (!raw.file_vertex_numbers) {  // assimp renumbered: name a triangle instead
+      const auto t = std::find(raw.triangles.begin(), raw.triangles.end(), static_cast<Index>(v)) - raw.triangles.begin();
+      what = "a corner of triangle " + std::to_string(t / 3) + " (numbered from 0)";
+    }
+    throw ReadFailure(what + " at " + point_text(p) + " lies " + short_number(out) +
+                      " units outside the rest of the part, which is " + short_number(size) +
+                      " across: a corrupt coordinate?");
+  }
+}
+
 // Everything after reading: checks, welding, dropping, scaling, flipping, topology counts.
 Mesh process(RawMesh& raw, const MeshLoadOptions& options, MeshLoadReport& report) {
   const std::size_t nv = raw.xyz.size() / 3;
@@ -289,6 +369,7 @@ Mesh process(RawMesh& raw, const MeshLoadOptions& options, MeshLoadReport& repor
   for (const Index i : raw.triangles) {
     if (i < 0 || static_cast<std::size_t>(i) >= nv) throw ReadFailure("a triangle refers to vertex " + std::to_string(i) + ", which does not exist");
   }
+  check_outliers(raw);
 
   // Weld: sort by position (ties by index), so each run of equal positions is one vertex; the
   // run's first index in file order is the one kept, and kept vertices stay in file order.
@@ -374,6 +455,9 @@ Mesh process(RawMesh& raw, const MeshLoadOptions& options, MeshLoadReport& repor
   }
 
   if (options.unit_scale != 1.0) scale(mesh, options.unit_scale);
+  if (!mesh.vertices.allFinite())
+    throw ReadFailure("a coordinate overflows to infinity when multiplied by the unit scale " +
+                      format_double(options.unit_scale));
   if (options.flip) flip_orientation(mesh);
 
   const MeshTopology topo = build_topology(mesh);
@@ -393,13 +477,8 @@ Mesh process(RawMesh& raw, const MeshLoadOptions& options, MeshLoadReport& repor
         count_text(static_cast<std::size_t>(topo.inconsistently_oriented_edges), "edge joins", "edges join") +
         " triangles of opposite winding: the coated side is not consistent across the mesh");
   }
-  const double diagonal_mm = report.bounds_mm.diagonal().norm();
-  if (diagonal_mm < 1.0 || diagonal_mm > 1e5) {
-    std::string w = "the bounding-box diagonal is " + format_double(diagonal_mm) +
-                    " mm: the mesh looks like it is not in mm; use --unit-scale";
-    if (report.format == "gltf" || report.format == "glb") w += " (glTF is in metres by convention: --unit-scale 1000)";
+  if (const std::string w = unit_warning(report.bounds_mm.sizes().maxCoeff(), report.format); !w.empty())
     report.warnings.push_back(w);
-  }
   for (const auto& line : raw.warnings) report.warnings.push_back(line);
   return mesh;
 }
@@ -451,7 +530,13 @@ Mesh load_mesh(const std::string& path, const MeshLoadOptions& options, MeshLoad
     if (r.format != "ply" && r.format != "off") {
       std::vector<std::string> log;
       raw = io::read_assimp(path, &log);
-      for (const auto& line : log) raw.warnings.push_back("assimp: " + line);
+      for (const auto& line : log) {
+        // assimp drops such faces and only says so in its log: a part with holes where the
+        // file meant faces must not pass for a good one.
+        if (line.find("out-of-range") != std::string::npos)
+          throw io::ReadFailure("some faces refer to vertices that do not exist (out-of-range vertex indices)");
+        raw.warnings.push_back("assimp: " + line);
+      }
     }
     return io::process(raw, options, r);
   } catch (const io::ReadFailure& e) {

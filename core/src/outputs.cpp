@@ -9,6 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "mesh_io_internal.h"
+#include "sprayplan/atomic_file.h"
 #include "sprayplan/error.h"
 
 namespace sprayplan {
@@ -16,17 +18,6 @@ namespace sprayplan {
 namespace {
 
 using json = nlohmann::ordered_json;
-
-std::FILE* open_for_writing(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) throw environment_error("cannot write '" + path + "': " + std::strerror(errno));
-  return f;
-}
-
-void close_checked(std::FILE* f, const std::string& path) {
-  const bool bad = std::ferror(f) != 0;
-  if (std::fclose(f) != 0 || bad) throw environment_error("cannot write '" + path + "': write failed (disk full?)");
-}
 
 json stats_json(const ErrorStats& s) {
   return {{"mean_abs_rel_error", s.mean_abs_rel_error},
@@ -48,9 +39,10 @@ json summary_json(const SolverSummary& s) {
 }
 
 void write_samples_csv(const std::string& path, const EvaluatedPoints& e, const DistributionReport& dist) {
-  std::FILE* f = open_for_writing(path);
+  AtomicFile out(path);
+  std::FILE* f = out.file();
   const bool patches = !dist.sample_patch.empty();
-  std::fprintf(f, "id,x,y,z,nx,ny,nz,target_mm,thickness_mm,rel_error,interior,boundary_distance_mm%s\n",
+  std::fprintf(f, "id,x,y,z,nx,ny,nz,target_mm,thickness_mm,rel_error,interior,boundary_distance_mm,reachable%s\n",
                patches ? ",patch,seam_band" : "");
   for (Index i = 0; i < e.points.size(); ++i) {
     const auto& p = e.points.position;
@@ -59,10 +51,11 @@ void write_samples_csv(const std::string& path, const EvaluatedPoints& e, const 
     std::fprintf(f, "%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,", i, p(i, 0), p(i, 1), p(i, 2),
                  n(i, 0), n(i, 1), n(i, 2), e.target_mm[i], e.thickness_mm[i], e.rel_error[i], e.interior[i]);
     if (std::isfinite(bd)) std::fprintf(f, "%.17g", bd);  // empty: farther than R (interior), not computed
+    std::fprintf(f, ",%d", static_cast<size_t>(i) < e.reachable.size() ? e.reachable[i] : 1);
     if (patches) std::fprintf(f, ",%d,%d", dist.sample_patch[i], dist.sample_seam_band[i]);
     std::fprintf(f, "\n");
   }
-  close_checked(f, path);
+  out.commit();
 }
 
 json parameters_json(const PlanOptions& o) {
@@ -72,6 +65,11 @@ json parameters_json(const PlanOptions& o) {
           {"levels", o.levels},
           {"distance_min_mm", o.distance_min_mm},
           {"distance_max_mm", o.distance_max_mm},
+          {"clearance_mm", o.clearance_mm},
+          {"max_tilt_deg", o.max_tilt_deg},
+          {"crease_angle_deg", o.crease_angle_deg},
+          {"crease_directions", o.crease_directions},
+          {"warn_above_pct", o.warn_above_pct},
           {"opening_angle_deg", o.deposition.opening_angle_deg},
           {"flow_rate_mm3_per_s", o.deposition.flow_rate_mm3_per_s},
           {"profile_samples", o.deposition.profile_samples},
@@ -90,7 +88,9 @@ json parameters_json(const PlanOptions& o) {
           {"turk_iterations", o.turk_iterations},
           {"dense_factor", o.dense_factor},
           {"flip", o.flip},
-          {"unit_scale", o.unit_scale}};
+          {"orient", o.orient},
+          {"unit_scale", o.unit_scale},
+          {"units", o.units}};
 }
 
 }  // namespace
@@ -107,16 +107,21 @@ VertexColors error_colors(const Eigen::VectorXd& e, double scale) {
 }
 
 void write_guns_csv(const std::string& path, const GunState& g, const std::vector<std::uint8_t>& on_strip) {
-  std::FILE* f = open_for_writing(path);
-  std::fprintf(f, "id,base_x,base_y,base_z,dir_x,dir_y,dir_z,distance_mm,time_s,gun_x,gun_y,gun_z,on_strip\n");
+  AtomicFile out(path);
+  std::FILE* f = out.file();
+  const bool own = g.interval.size() == g.size();
+  std::fprintf(f, "id,base_x,base_y,base_z,dir_x,dir_y,dir_z,distance_mm,time_s,gun_x,gun_y,gun_z,on_strip%s\n",
+               own ? ",distance_lo_mm,distance_hi_mm" : "");
   const Points pos = g.positions();
   for (Index j = 0; j < g.size(); ++j) {
-    std::fprintf(f, "%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d\n", j, g.base(j, 0),
+    std::fprintf(f, "%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d", j, g.base(j, 0),
                  g.base(j, 1), g.base(j, 2), g.direction(j, 0), g.direction(j, 1), g.direction(j, 2),
                  g.distance_mm[j], g.time_s[j], pos(j, 0), pos(j, 1), pos(j, 2),
                  static_cast<size_t>(j) < on_strip.size() ? on_strip[j] : 0);
+    if (own) std::fprintf(f, ",%.17g,%.17g", g.interval.lo_mm[j], g.interval.hi_mm[j]);
+    std::fprintf(f, "\n");
   }
-  close_checked(f, path);
+  out.commit();
 }
 
 GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_strip) {
@@ -144,6 +149,8 @@ GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_st
       throw input_error("gun table '" + path + "' line 1: missing column '" + r +
                         "' (the header must name base_x,base_y,base_z,dir_x,dir_y,dir_z,distance_mm,time_s)");
   const bool has_gun = col.count("gun_x") && col.count("gun_y") && col.count("gun_z");
+  const bool has_interval = col.count("distance_lo_mm") && col.count("distance_hi_mm");
+  std::vector<std::array<double, 2>> intervals;
   std::vector<std::array<double, 8>> rows;
   std::vector<std::array<double, 3>> guns_xyz;
   std::vector<std::uint8_t> strip;
@@ -158,7 +165,7 @@ GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_st
       if (k >= cells.size()) throw input_error(where() + ": too few columns (no " + name + ")");
       char* end = nullptr;
       const double v = std::strtod(cells[k].c_str(), &end);
-      if (cells[k].empty() || *end != '\0') throw input_error(where() + ": " + name + " is not a number: '" + cells[k] + "'");
+      if (cells[k].empty() || *end != '\0') throw input_error(where() + ": " + name + " is not a number: '" + io::quote_token(cells[k]) + "'");
       if (!std::isfinite(v)) throw input_error(where() + ": " + name + " is not finite");
       return v;
     };
@@ -169,12 +176,27 @@ GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_st
     for (int k = 3; k < 6; ++k) r[k] /= len;
     if (r[6] < 0) throw input_error(where() + ": distance_mm must be >= 0, got " + cells[col.at("distance_mm")]);
     if (r[7] < 0) throw input_error(where() + ": time_s must be >= 0, got " + cells[col.at("time_s")]);
+    // Beyond these a gun is a typing error or a corrupt file, not a cell's: and positions that far
+    // out break the ray caster's single-precision arithmetic (Embree asserts on them).
+    constexpr double kMaxCoordinateMm = 1e7, kMaxDistanceMm = 1e5;
+    for (int k = 0; k < 3; ++k)
+      if (std::abs(r[k]) > kMaxCoordinateMm)
+        throw input_error(where() + ": " + required[k] + " " + cells[col.at(required[k])] +
+                          " mm is farther than 1e7 mm (10 km) from the origin");
+    if (r[6] > kMaxDistanceMm)
+      throw input_error(where() + ": distance_mm must be at most 1e5 mm (100 m), got " + cells[col.at("distance_mm")]);
     if (has_gun) {
       const std::array<double, 3> g{number_at("gun_x"), number_at("gun_y"), number_at("gun_z")};
       const double scale = 1e-6 * (1 + std::abs(r[0]) + std::abs(r[1]) + std::abs(r[2]) + r[6]);
       for (int c = 0; c < 3; ++c)
         if (std::abs(g[c] - (r[c] + r[6] * r[3 + c])) > scale)
           throw input_error(where() + ": gun_x/y/z disagree with base + distance_mm·dir");
+    }
+    if (has_interval) {
+      const std::array<double, 2> iv{number_at("distance_lo_mm"), number_at("distance_hi_mm")};
+      if (!(iv[0] > 0 && iv[0] <= iv[1]))
+        throw input_error(where() + ": distance_lo_mm must be > 0 and <= distance_hi_mm");
+      intervals.push_back(iv);
     }
     strip.push_back(col.count("on_strip") && col.at("on_strip") < cells.size() && cells[col.at("on_strip")] == "1");
     rows.push_back(r);
@@ -191,6 +213,11 @@ GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_st
     g.distance_mm[j] = rows[j][6];
     g.time_s[j] = rows[j][7];
   }
+  if (has_interval) {
+    g.interval.lo_mm.resize(n);
+    g.interval.hi_mm.resize(n);
+    for (Index j = 0; j < n; ++j) g.interval.lo_mm[j] = intervals[j][0], g.interval.hi_mm[j] = intervals[j][1];
+  }
   if (on_strip) *on_strip = strip;
   return g;
 }
@@ -199,6 +226,7 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw environment_error("cannot create output folder '" + dir + "': " + ec.message());
+  CommitGroup outputs;  // the four files replace an earlier run's together, report.json last
   write_guns_csv(dir + "/guns.csv", r.guns, r.on_strip);
   write_samples_csv(dir + "/samples.csv", r.samples, r.distribution);
 
@@ -237,6 +265,22 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                       {"per_vertex_target", r.mesh.has_target()},
                       {"warnings", info.load.warnings}};
   if (!info.guns_input.empty()) rep["guns_input"] = info.guns_input;
+  {
+    json runs = json::array();
+    for (const auto& [b, e] : r.orientation.flipped_face_runs) runs.push_back({b, e});
+    rep["orientation"] = {
+        {"rule",
+         "per component: winding made consistent; closed components turned so that normals point out of the "
+         "material (ray parity); open sheets keep the side most of their area faced; then --flip reverses all. "
+         "flipped_face_runs are [begin, end) face indices, in the order the faces are read and cleaned "
+         "(coating.ply has the faces as coated)"},
+        {"components", r.orientation.components},
+        {"closed_components", r.orientation.closed_components},
+        {"turned_components", r.orientation.turned_components},
+        {"non_orientable_edges", r.orientation.non_orientable_edges},
+        {"flipped_faces", r.orientation.flipped_faces},
+        {"flipped_face_runs", runs}};
+  }
   const DepositionModel& m = *r.model;
   rep["deposition"] = {
       {"opening_angle_deg", m.opening_angle_deg()},
@@ -255,14 +299,65 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                        {"rule",
                         "v_ij = 1 when theta <= opening angle, cos(theta_imp) > 0 and the segment from g_j to s_i "
                         "crosses no workpiece triangle (hits within hit_tolerance_mm of s_i ignored); no length "
-                        "limit; guns at their final distances; the boundary strip occludes nothing"}};
+                        "limit; guns at their final distances; the boundary strip occludes nothing; a point is "
+                        "reachable when, for some gun j, it lies inside the cone with apex b_j + distance_hi_mm*n_j "
+                        "(the union of the cones over the interval), faces the gun at distance_lo_mm or "
+                        "distance_hi_mm, and the segment from the gun's final position to it is clear"}};
   json stats = {{"all", stats_json(r.samples.all)}, {"interior", stats_json(r.samples.inner)},
                 {"interior_definition_mm", r.options.footprint_radius_mm()}};
   if (r.dense.points.size() > 0)
     stats["dense"] = {{"all", stats_json(r.dense.all)},
                       {"interior", stats_json(r.dense.inner)},
                       {"spacing_mm", r.options.sample_spacing_mm / r.options.dense_factor}};
+  stats["away_from_creases"] = {{"all", stats_json(r.samples.away_from_creases)},
+                                {"band_mm", r.options.footprint_radius_mm()},
+                                {"crease_angle_deg", r.options.crease_angle_deg},
+                                {"crease_edges", r.creases.size()}};
+  if (r.dense.points.size() > 0) stats["dense"]["away_from_creases"] = stats_json(r.dense.away_from_creases);
+  stats["statistics_over"] =
+      "reachable points only: a point that no gun reaches from anywhere in its admissible interval is counted in "
+      "'reachability' and never averaged in";
   rep["stats"] = stats;
+  auto reach_json = [&](const EvaluatedPoints& e) {
+    return json{{"points", e.points.size()},
+                {"unreachable", e.unreachable},
+                {"unreachable_area_share", e.unreachable_share()},
+                {"unreachable_area_mm2", e.unreachable_share() * r.surface_area_mm2}};
+  };
+  rep["reachability"] = {{"samples", reach_json(r.samples)}};
+  rep["recomputation_check"] = {{"points", r.recompute.points},
+                                {"max_abs_diff_over_target", r.recompute.max_abs_diff_over_target},
+                                {"worst_sample", r.recompute.worst_point},
+                                {"method", "every gun tried per point, std::acos, own table interpolation, robust ray cast"}};
+  if (r.dense.points.size() > 0) rep["reachability"]["dense"] = reach_json(r.dense);
+  {
+    json levels_adm = json::array();
+    Index dropped = 0, shortened = 0;
+    for (const AdmissibilitySummary& a : r.admissibility) {
+      levels_adm.push_back({{"placed", a.guns},
+                            {"dropped", a.dropped},
+                            {"shortened", a.shortened},
+                            {"reaimed", a.reaimed},
+                            {"seconds", a.seconds}});
+      dropped += a.dropped;
+      shortened += a.shortened;
+    }
+    const AdmissibilitySummary finest = r.admissibility.empty() ? AdmissibilitySummary{} : r.admissibility.back();
+    rep["admissibility"] = {
+        {"rule",
+         "gun j may stand at b_j + d*n_j for d in [distance_lo_mm, distance_hi_mm] (guns.csv): the segment from b_j to "
+         "the gun crosses no triangle and no triangle comes within clearance_mm of the gun; a gun with no such d "
+         "along its smoothed direction is re-aimed (tilted up to max_tilt_deg in 15-degree rings, the least tilt "
+         "with room and then the longest interval wins; guns.csv "
+         "dir is the direction it stands in) or dropped"},
+        {"clearance_mm", r.options.clearance_mm},
+        {"finest_dropped", finest.dropped},
+        {"finest_shortened", finest.shortened},
+        {"finest_reaimed", finest.reaimed},
+        {"dropped_all_levels", dropped},
+        {"shortened_all_levels", shortened},
+        {"per_level", levels_adm}};
+  }
   rep["counts"] = {{"samples", r.samples.points.size()},
                    {"guns", r.guns.size()},
                    {"triangles", r.mesh.num_faces()},
@@ -369,11 +464,13 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
   rep["warnings"] = r.warnings;
 
   const std::string path = dir + "/report.json";
-  std::FILE* f = open_for_writing(path);
+  AtomicFile out(path);
+  std::FILE* f = out.file();
   const std::string text = rep.dump(2);
   std::fwrite(text.data(), 1, text.size(), f);
   std::fputc('\n', f);
-  close_checked(f, path);
+  out.commit();
+  outputs.commit();
 }
 
 }  // namespace sprayplan

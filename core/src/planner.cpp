@@ -1,13 +1,17 @@
 #include "sprayplan/planner.h"
 #include "sprayplan/stopwatch.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numbers>
 #include <sstream>
 
+#include "sprayplan/budget.h"
+#include "sprayplan/creases.h"
 #include "sprayplan/error.h"
 #include "sprayplan/random.h"
+#include "sprayplan/surface_query.h"
 #include "sprayplan/visibility_egl.h"
 
 namespace sprayplan {
@@ -59,12 +63,70 @@ EvaluatedPoints make_point_set(const PlanResult& r, double spacing, std::uint64_
 /// the guns' final distances.
 void evaluate_points(PlanResult& r, EvaluatedPoints& e, OcclusionBackend& backend, const VisibilityOptions& vis) {
   const SampleIndex index(e.points.position, e.points.normal);
-  const PairSet pairs = compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend);
+  // Candidates over each gun's whole interval, occlusion from its final position: the pairs
+  // that decide reachability. The thickness is the same as from the final cones alone, since
+  // f tests the cone and the facing at the current distance.
+  const PairSet pairs =
+      compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend, nullptr, r.guns.interval);
   e.pairs = pairs.size();
   e.thickness_mm = simulate_thickness(*r.model, e.points.position, e.points.normal, r.guns, pairs);
   e.rel_error = relative_errors(e.thickness_mm, e.target_mm);
-  e.all = error_stats(e.rel_error);
-  e.inner = error_stats(e.rel_error, e.interior);
+  const Index m = e.points.size();
+  e.reachable.assign(static_cast<size_t>(m), 0);
+  for (Index i : pairs.samples) e.reachable[static_cast<size_t>(i)] = 1;
+  e.unreachable = static_cast<Index>(std::count(e.reachable.begin(), e.reachable.end(), 0));
+  std::vector<std::uint8_t> inner(static_cast<size_t>(m));
+  for (Index i = 0; i < m; ++i) inner[i] = e.interior[i] && e.reachable[i];
+  e.all = error_stats(e.rel_error, e.reachable);
+  e.inner = error_stats(e.rel_error, inner);
+  const double radius = r.options.footprint_radius_mm();
+  const Eigen::VectorXd to_crease = edge_distance(r.mesh, r.creases, e.points.position, radius);
+  e.near_crease.assign(static_cast<size_t>(m), 0);
+  std::vector<std::uint8_t> away(static_cast<size_t>(m));
+  for (Index i = 0; i < m; ++i) {
+    e.near_crease[i] = to_crease[i] <= radius;
+    away[i] = e.reachable[i] && !e.near_crease[i];
+  }
+  e.away_from_creases = error_stats(e.rel_error, away);
+}
+
+std::string percent(double fraction) {
+  std::ostringstream s;
+  s.precision(3);
+  s << 100 * fraction << " %";
+  return s.str();
+}
+
+/// One line each, with the figure, where the cover is poor (stderr and report.json).
+void add_quality_warnings(PlanResult& r) {
+  const PlanOptions& o = r.options;
+  auto unreachable = [&](const EvaluatedPoints& e, const char* set) {
+    if (e.unreachable_share() > 0.01)
+      r.warnings.push_back(percent(e.unreachable_share()) + " of the surface (" + std::to_string(e.unreachable) + " " +
+                           set + ", about " + std::to_string(static_cast<long>(e.unreachable_share() * r.surface_area_mm2)) +
+                           " mm²) is unreachable: no admissible gun sprays it (samples.csv column 'reachable')");
+  };
+  unreachable(r.samples, "samples");
+  if (r.dense.points.size() > 0 && r.samples.unreachable_share() <= 0.01) unreachable(r.dense, "dense points");
+  if (r.samples.inner.count > 0 && 100 * r.samples.inner.max_abs_rel_error > o.warn_above_pct)
+    r.warnings.push_back("interior maximum error " + percent(r.samples.inner.max_abs_rel_error) + " exceeds --warn-above " +
+                         percent(o.warn_above_pct / 100) + " (interior mean " + percent(r.samples.inner.mean_abs_rel_error) + ")");
+  if (!r.admissibility.empty() && r.admissibility.back().dropped > 0) {
+    const AdmissibilitySummary& a = r.admissibility.back();
+    if (r.guns_input_given)
+      r.warnings.push_back(std::to_string(a.dropped) + " of " + std::to_string(a.guns) +
+                           " given guns stand inside the part, behind a wall or within the clearance " +
+                           std::to_string(o.clearance_mm) + " mm of it");
+    else
+      r.warnings.push_back(std::to_string(a.dropped) + " of " + std::to_string(a.guns) +
+                           " guns of the finest level dropped: no distance in [d_min, d_max] is free of the part with " +
+                           "the clearance " + std::to_string(o.clearance_mm) + " mm (" + std::to_string(a.shortened) +
+                           " more kept with a shorter interval)");
+  }
+  if (r.recompute.max_abs_diff_over_target > 1e-3)
+    r.warnings.push_back("recomputation mismatch: at sample " + std::to_string(r.recompute.worst_point) +
+                         " an independent recomputation differs by " + percent(r.recompute.max_abs_diff_over_target) +
+                         " of target (checked " + std::to_string(r.recompute.points) + " samples)");
 }
 
 }  // namespace
@@ -78,7 +140,6 @@ void finish_plan(PlanResult& r, OcclusionBackend& backend, const ProgressFn& pro
     d_hi = std::max(d_hi, r.guns.distance_mm.maxCoeff());
   }
   VisibilityOptions vis = visibility_options(o, std::max(d_lo, 1e-3), d_hi);
-  vis.at_current_distance = true;  // the pair set of the finished cover, nothing more
   notice(progress, "final visibility and statistics");
   {
     Timer timer{r, "final visibility and simulation"};
@@ -98,12 +159,21 @@ void finish_plan(PlanResult& r, OcclusionBackend& backend, const ProgressFn& pro
     v.points.position = r.mesh.vertices;
     v.points.normal = vertex_normals(r.mesh);
     const SampleIndex index(v.points.position, v.points.normal);
-    const PairSet pairs = compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend);
+    VisibilityOptions exact = vis;
+    exact.at_current_distance = true;  // the coating only: the final cones suffice
+    const PairSet pairs = compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, exact, backend);
     r.vertex_thickness_mm = simulate_thickness(*r.model, v.points.position, v.points.normal, r.guns, pairs);
     r.vertex_target_mm =
         r.mesh.has_target() ? r.mesh.vertex_target_mm : Eigen::VectorXd::Constant(r.mesh.num_vertices(), o.target_mm);
     r.vertex_rel_error = relative_errors(r.vertex_thickness_mm, r.vertex_target_mm);
   }
+  {
+    Timer timer{r, "recomputation check"};
+    const SurfaceQuery query(r.mesh);
+    r.recompute = recompute_check(query, *r.model, r.guns, r.samples.points.position, r.samples.points.normal,
+                                  r.samples.target_mm, r.samples.thickness_mm);
+  }
+  add_quality_warnings(r);
   r.total_spray_time_s = r.guns.time_s.sum();
   const EvaluatedPoints& best = r.dense.points.size() > 0 ? r.dense : r.samples;
   r.deposited_volume_mm3 = best.points.size() > 0 ? best.thickness_mm.sum() * r.surface_area_mm2 / best.points.size() : 0;
@@ -119,8 +189,12 @@ PlanResult start(Mesh mesh, const PlanOptions& o) {
   PlanResult r;
   r.options = o;
   r.mesh = std::move(mesh);
+  if (o.orient) r.orientation = orient_outward(r.mesh);
+  if (o.flip) flip_orientation(r.mesh);
   r.topology = build_topology(r.mesh);
+  r.creases = crease_edges(r.mesh, r.topology, o.crease_angle_deg);
   r.surface_area_mm2 = surface_area(r.mesh);
+  r.warnings = check_budget(r.mesh, r.topology, o).warnings;  // refuses what cannot work, before it is allocated
   r.model = std::make_shared<const DepositionModel>(o.deposition);
   return r;
 }
@@ -159,13 +233,26 @@ bool PlanOptions::validate(std::string* error) const {
     why << "relative_decrease must be < 1 (negative: the solver's default), got " << relative_decrease;
   } else if (visibility != "embree" && visibility != "egl" && visibility != "brute-force") {
     why << "visibility must be embree or egl, got '" << visibility << "'";
-  } else if (!std::isfinite(extend_boundary_mm)) {
-    why << "extend_boundary_mm must be finite, got " << extend_boundary_mm;
+  } else if (!(clearance_mm >= 0) || !std::isfinite(clearance_mm) || clearance_mm >= distance_min_mm) {
+    why << "clearance_mm must lie in [0, distance_min_mm = " << distance_min_mm << ") mm, got " << clearance_mm;
+  } else if (!(max_tilt_deg >= 0 && max_tilt_deg <= 80)) {
+    why << "max_tilt_deg must lie in [0, 80] degrees, got " << max_tilt_deg;
+  } else if (!(warn_above_pct >= 0) || !std::isfinite(warn_above_pct)) {
+    why << "warn_above_pct must be a finite percentage >= 0, got " << warn_above_pct;
+  } else if (!(crease_angle_deg > 0 && crease_angle_deg <= 180)) {
+    why << "crease_angle_deg must lie in (0, 180] degrees (180: no creases), got " << crease_angle_deg;
+  } else if (!std::isfinite(extend_boundary_mm) || extend_boundary_mm > 10 * footprint_radius_mm()) {
+    // Strip guns look along the boundary face's normal: beyond d_max·tan γ (≈ 1.3 R) from the
+    // edge their cone misses the part, so a wider strip only adds guns that spray nothing.
+    why << "extend_boundary_mm must be finite and at most 10 R = " << 10 * footprint_radius_mm()
+        << " mm (strip guns farther out cannot reach the part), got " << extend_boundary_mm;
   } else if (turk_iterations < 0 || turk_iterations > 10000) {
     why << "turk_iterations must lie in [0, 10000], got " << turk_iterations;
   } else if (!(dense_factor == 0 || (dense_factor >= 1 && dense_factor <= 8))) {
     why << "dense_factor must be 0 (off) or lie in [1, 8], got " << dense_factor;
   } else if (!positive(unit_scale, "unit_scale")) {
+  } else if (units != "mm" && units != "cm" && units != "m" && units != "in") {
+    why << "units must be mm, cm, m or in, got '" << units << "'";
   }
   if (why.str().empty()) return true;
   if (error) *error = why.str();
@@ -213,6 +300,36 @@ std::unique_ptr<OcclusionBackend> make_occlusion_backend(const std::string& name
   throw usage_error("unknown visibility backend '" + name + "' (embree or egl)");
 }
 
+namespace {
+
+AdmissibilityOptions admissibility_options(const PlanOptions& o) {
+  AdmissibilityOptions a;
+  a.distance_min_mm = o.distance_min_mm;
+  a.distance_max_mm = o.distance_max_mm;
+  a.clearance_mm = o.clearance_mm;
+  a.max_tilt_deg = o.max_tilt_deg;
+  return a;
+}
+
+void restrict_to_admissible(std::vector<GunLevel>& levels, const Mesh& mesh, const PlanOptions& o,
+                            std::vector<AdmissibilitySummary>& summaries) {
+  const SurfaceQuery query(mesh);
+  const AdmissibilityOptions a = admissibility_options(o);
+  summaries.clear();
+  for (GunLevel& level : levels) {
+    if (level.size() == 0) continue;
+    AdmissibilitySummary sum;
+    level.interval = admissible_intervals(query, level.base, level.direction, a, &sum, &level.on_strip);
+    sum.reaimed = reaim_blocked_guns(query, level.base, level.direction, level.interval, a, &level.on_strip);
+    sum.dropped -= sum.reaimed;
+    level = level.select(admissible_guns(level.interval));
+    level.admissibility = sum;
+    summaries.push_back(sum);
+  }
+}
+
+}  // namespace
+
 PlanSetup prepare_plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
   PlanSetup setup;
   setup.result = start(std::move(mesh), o);
@@ -233,7 +350,7 @@ PlanSetup prepare_plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progre
   {
     Timer timer{r, "directions"};
     r.strip_width_mm = o.strip_width_mm();
-    surface = build_gun_surface(r.mesh, r.topology, r.strip_width_mm);
+    surface = build_gun_surface(r.mesh, r.topology, r.strip_width_mm, 5, o.crease_directions ? o.crease_angle_deg : 180);
     r.strip_area_mm2 = surface.strip_area_mm2();
   }
   notice(progress, "gun levels");
@@ -246,9 +363,19 @@ PlanSetup prepare_plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progre
     g.turk.iterations = o.turk_iterations;
     g.finest_only = o.solver == SolverKind::kNone;
     setup.levels = make_gun_levels(surface, g);
+  }
+  notice(progress, "admissible guns");
+  {
+    Timer timer{r, "admissibility"};
+    restrict_to_admissible(setup.levels, r.mesh, o, r.admissibility);
     for (const GunLevel& l : setup.levels)
       if (l.size() > 0) r.level_sizes.push_back(l.size());
   }
+  if (!setup.levels.empty() && setup.levels.back().size() == 0)
+    throw input_error("no gun can stand anywhere over this workpiece: every gun position within [" +
+                      std::to_string(o.distance_min_mm) + ", " + std::to_string(o.distance_max_mm) +
+                      "] mm is inside the part or closer than the clearance " + std::to_string(o.clearance_mm) +
+                      " mm to it (check the orientation, --flip, --clearance)");
   return setup;
 }
 
@@ -258,10 +385,9 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
   const SampleIndex index(r.samples.points.position, r.samples.points.normal);
   const VisibilityOptions vis = visibility_options(o, o.distance_min_mm, o.distance_max_mm);
   double visibility_seconds = 0;
-  const VisibilityFn visibility = [&](const Points& base, const Points& dir, const Eigen::VectorXd& d,
-                                      VisibilitySummary* summary) {
+  const VisibilityFn visibility = [&](const GunLevel& level, const Eigen::VectorXd& d, VisibilitySummary* summary) {
     const auto t0 = Clock::now();
-    PairSet p = compute_visibility(index, base, dir, d, vis, *setup.backend, summary);
+    PairSet p = compute_visibility(index, level.base, level.direction, d, vis, *setup.backend, summary, level.interval);
     visibility_seconds += seconds_since(t0);
     return p;
   };
@@ -295,6 +421,28 @@ PlanResult evaluate(Mesh mesh, GunState guns, std::vector<std::uint8_t> on_strip
   r.on_strip = std::move(on_strip);
   r.on_strip.resize(static_cast<size_t>(r.guns.size()), 0);
   r.level_sizes = {r.guns.size()};
+  {
+    Timer timer{r, "admissibility"};
+    // A given gun set is simulated as it stands; where it stands is checked all the same.
+    const SurfaceQuery query(r.mesh);
+    AdmissibilitySummary sum;
+    const DistanceIntervals own = admissible_intervals(query, r.guns.base, r.guns.direction, admissibility_options(o), &sum,
+                                                          &r.on_strip);
+    Index outside = 0;
+    for (Index j = 0; j < r.guns.size(); ++j) {
+      const double d = r.guns.distance_mm[j];
+      if (!(own.lo_mm[j] <= d && d <= own.hi_mm[j])) ++outside;
+    }
+    sum.dropped = outside;  // here: guns that stand where no gun may
+    r.admissibility = {sum};
+    r.guns_input_given = true;
+    if (r.guns.interval.size() != r.guns.size()) {
+      // Without intervals in the file, reachability is judged over [d_min, d_max] and the
+      // distance each gun actually has.
+      r.guns.interval.lo_mm = r.guns.distance_mm.cwiseMin(o.distance_min_mm);
+      r.guns.interval.hi_mm = r.guns.distance_mm.cwiseMax(o.distance_max_mm);
+    }
+  }
   finish_plan(r, *backend, progress);
   return r;
 }

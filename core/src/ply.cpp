@@ -331,6 +331,12 @@ RawMesh read_body(const Header& h, Source& src) {
   for (const Element& e : h.elements) {
     const bool is_vertex = &e == vertex;
     const bool is_face = &e == face;
+    // Every item with a property takes at least a byte (binary) or a token (ASCII), so a count
+    // larger than the file can hold ends in Truncated after at most the file's size in steps,
+    // and the reservations above are capped by the size too. Items without properties take
+    // nothing: there is nothing to read whatever the count, and looping over 2^64 - 1 of them
+    // would never end.
+    if (e.props.empty()) continue;
     std::uint64_t i = 0;
     try {
       for (; i < e.count; ++i) {

@@ -204,17 +204,37 @@ SurfacePoints distribute_points(const Mesh& mesh, const MeshTopology& topo, cons
   // mirror query (most points are far from any boundary).
   std::vector<char> near_boundary(static_cast<size_t>(mesh.num_faces()), 0);
   if (!mirror.a.empty()) {
-    double max_diameter = 0;
-    for (Index f = 0; f < mesh.num_faces(); ++f)
-      for (int k = 0; k < 3; ++k)
-        max_diameter = std::max(max_diameter, (mesh.corner(f, k) - mesh.corner(f, (k + 1) % 3)).norm());
-    const double reach = radius + max_diameter;
+    // The cell is sized by the faces' typical diameter, not the largest: one sliver a metre
+    // long (a corrupt coordinate) would otherwise put every probe into a few cells and make
+    // this loop faces × probes. The few faces larger than the cell test the probes one by one
+    // against their box, grown by the radius.
+    std::vector<double> diameter(static_cast<size_t>(mesh.num_faces()));
+    for (Index f = 0; f < mesh.num_faces(); ++f) {
+      double d = 0;
+      for (int k = 0; k < 3; ++k) d = std::max(d, (mesh.corner(f, k) - mesh.corner(f, (k + 1) % 3)).norm());
+      diameter[static_cast<size_t>(f)] = d;
+    }
+    std::vector<double> sorted = diameter;
+    const auto q = sorted.begin() + static_cast<std::ptrdiff_t>(0.99 * static_cast<double>(sorted.size() - 1));
+    std::nth_element(sorted.begin(), q, sorted.end());
+    const double typical = std::max(*q, 4 * radius);
+    const double reach = radius + typical;
     SpatialHash coarse(reach);
     coarse.build(mirror.probes);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 256)
     for (Index f = 0; f < mesh.num_faces(); ++f) {
-      const Eigen::Vector3d c = (mesh.corner(f, 0) + mesh.corner(f, 1) + mesh.corner(f, 2)) / 3;
-      coarse.for_each_within(c, reach, [&](Index, double) { near_boundary[f] = 1; }, nullptr);
+      if (diameter[static_cast<size_t>(f)] <= typical) {
+        const Eigen::Vector3d c = (mesh.corner(f, 0) + mesh.corner(f, 1) + mesh.corner(f, 2)) / 3;
+        coarse.for_each_within(c, radius + diameter[static_cast<size_t>(f)], [&](Index, double) { near_boundary[f] = 1; },
+                               nullptr);
+        continue;
+      }
+      Eigen::AlignedBox3d box;
+      for (int k = 0; k < 3; ++k) box.extend(mesh.corner(f, k));
+      box.min().array() -= radius;
+      box.max().array() += radius;
+      for (Index k = 0; k < mirror.probes.rows() && !near_boundary[f]; ++k)
+        if (box.contains(mirror.probes.row(k).transpose())) near_boundary[f] = 1;
     }
   }
 

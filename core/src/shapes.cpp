@@ -19,7 +19,7 @@ constexpr double kPi = std::numbers::pi;
 // Row spacing over point spacing that makes offset rows form equilateral triangles.
 constexpr double kRowRatio = std::numbers::sqrt3 / 2;
 
-constexpr std::array<std::pair<Shape, std::string_view>, 8> kNames = {{
+constexpr std::array<std::pair<Shape, std::string_view>, 10> kNames = {{
     {Shape::kPlane, "plane"},
     {Shape::kCylinder, "cylinder"},
     {Shape::kSphere, "sphere"},
@@ -28,6 +28,8 @@ constexpr std::array<std::pair<Shape, std::string_view>, 8> kNames = {{
     {Shape::kInteriorSphere, "interior-sphere"},
     {Shape::kHill, "hill"},
     {Shape::kBpillar, "bpillar"},
+    {Shape::kHat, "hat"},
+    {Shape::kRibLip, "rib-lip"},
 }};
 
 // SPEC §7 dimensions, mm.
@@ -98,6 +100,8 @@ class StripMesher {
     if (b.size() > 1) b_open.push_back(b[start]);
     join(a_open, b_open);
   }
+
+  const Vector3d& point(Index v) const { return vertices_[static_cast<size_t>(v)]; }
 
   Mesh finish() const {
     Mesh mesh;
@@ -232,6 +236,12 @@ class FilletedPolyline {
   }
 
   double length() const { return length_; }
+  /// The lengths of its pieces (straight lines and fillet arcs) in order; they sum to length().
+  std::vector<double> piece_lengths() const {
+    std::vector<double> l;
+    for (const Piece& p : pieces_) l.push_back(p.length);
+    return l;
+  }
 
   Vector2d at(double s) const {
     for (const Piece& p : pieces_) {
@@ -339,6 +349,235 @@ Mesh bpillar(int target_triangles) {
   return mesher.finish();
 }
 
+// ---- hat and rib-lip: sections extruded along x ----
+
+// A chain of pieces in the (y, z) plane, each parametrised by arc length; the joints between
+// pieces are vertices of every row (sharp corners stay sharp, fillet tangent points are kept).
+// A closed section's last piece ends where its first begins.
+struct Section {
+  std::vector<std::function<Vector2d(double)>> at;  // piece i at arc length s ∈ [0, length[i]]
+  std::vector<double> length;
+  bool closed = false;
+
+  void add_line(const Vector2d& a, const Vector2d& b) {
+    at.push_back([a, b, n = (b - a).norm()](double s) -> Vector2d { return a + (b - a) * (s / n); });
+    length.push_back((b - a).norm());
+  }
+  void add_polyline(const FilletedPolyline& line) {
+    double start = 0;
+    for (const double l : line.piece_lengths()) {
+      if (l > 1e-6) {  // a fillet that exactly uses up its straight piece leaves nothing of it
+        at.push_back([line, start](double s) { return line.at(start + s); });
+        length.push_back(l);
+      }
+      start += l;
+    }
+  }
+};
+
+// One row across a section: its points, and where piece i's first point sits among them.
+struct SectionRow {
+  std::vector<Vector2d> points;
+  std::vector<size_t> piece_start;
+  std::vector<std::vector<double>> piece_params;  // the parameters in [0, 1] of each piece's points
+};
+
+// Each piece gets an even spacing of about h, at least two segments when it is over 1.2·h long
+// (a coarse fillet keeps a vertex in its middle); an offset row shifts a piece's points by half a
+// spacing, except on pieces of one or two segments, whose offset would leave edges of a quarter
+// of the piece or less.
+SectionRow sample_section(const Section& section, double h, bool offset) {
+  SectionRow row;
+  for (size_t i = 0; i < section.length.size(); ++i) {
+    const int n = std::max(segments(section.length[i], h), section.length[i] > 1.2 * h ? 2 : 1);
+    const std::vector<double> params = row_params(n, offset && n >= 3);
+    row.piece_start.push_back(i == 0 ? 0 : row.points.size() - 1);
+    row.piece_params.push_back(params);
+    for (size_t k = i == 0 ? 0 : 1; k < params.size(); ++k) row.points.push_back(section.at[i](params[k] * section.length[i]));
+  }
+  if (section.closed) row.points.pop_back();  // the first point again
+  return row;
+}
+
+// The vertex indices of piece i's points (a closed section's last piece ends on the row's first).
+StripMesher::Row piece_indices(const StripMesher::Row& row, const SectionRow& sampled, size_t i) {
+  StripMesher::Row r;
+  const size_t count = sampled.piece_params[i].size();
+  for (size_t k = 0; k < count; ++k) r.push_back(row[(sampled.piece_start[i] + k) % row.size()]);
+  return r;
+}
+
+// A section extruded along x over [x0, x1] in rows √3/2·h apart (odd rows offset), point (y, z)
+// of the section at (x, y, z). Counter-clockwise seen from the side of (along the section) × (+x).
+struct Extrusion {
+  StripMesher::Row first, last;
+  SectionRow first_sampled, last_sampled;
+};
+
+Extrusion extrude(StripMesher& mesher, const Section& section, double x0, double x1, double h) {
+  const int strips = segments(x1 - x0, kRowRatio * h);
+  Extrusion e;
+  StripMesher::Row previous;
+  for (int k = 0; k <= strips; ++k) {
+    const double x = x0 + (x1 - x0) * k / strips;
+    const SectionRow sampled = sample_section(section, h, k % 2 == 1);
+    std::vector<Vector3d> points;
+    for (const Vector2d& q : sampled.points) points.emplace_back(x, q.x(), q.y());
+    StripMesher::Row row = mesher.add_row(points);
+    if (k > 0) {
+      if (section.closed) {
+        mesher.join_closed(previous, row);
+      } else {
+        mesher.join(previous, row);
+      }
+    }
+    if (k == 0) {
+      e.first = row;
+      e.first_sampled = sampled;
+    }
+    if (k == strips) {
+      e.last = row;
+      e.last_sampled = sampled;
+    }
+    previous = std::move(row);
+  }
+  return e;
+}
+
+StripMesher::Row reversed(StripMesher::Row r) {
+  std::reverse(r.begin(), r.end());
+  return r;
+}
+
+// Meshes a planar four-sided cap between the index rows a and b, which have as many points, the
+// i-th of each opposite the other, through intermediate rows at fractions w[k] (ascending, in
+// (0, 1)) of the way from a to b: their inner points interpolate a's and b's; their first and
+// last points are the vertices first[k] and last[k] where those exist (-1: a new point).
+// Counter-clockwise seen from the side of (along a) × (from a to b), the other side with flip.
+void cap(StripMesher& mesher, const StripMesher::Row& a, const StripMesher::Row& b, const std::vector<double>& w,
+         const std::vector<Index>& first, const std::vector<Index>& last, bool flip) {
+  assert(a.size() == b.size());
+  std::vector<StripMesher::Row> rows = {a};
+  for (size_t k = 0; k < w.size(); ++k) {
+    std::vector<Vector3d> points;
+    for (size_t i = 0; i < a.size(); ++i) points.push_back((1 - w[k]) * mesher.point(a[i]) + w[k] * mesher.point(b[i]));
+    // New vertices only for the points that do not exist yet.
+    const bool new_first = first[k] < 0, new_last = last[k] < 0;
+    std::vector<Vector3d> fresh(points.begin() + (new_first ? 0 : 1), points.end() - (new_last ? 0 : 1));
+    StripMesher::Row row = mesher.add_row(fresh);
+    if (!new_first) row.insert(row.begin(), first[k]);
+    if (!new_last) row.push_back(last[k]);
+    rows.push_back(std::move(row));
+  }
+  rows.push_back(b);
+  for (size_t k = 0; k + 1 < rows.size(); ++k) {
+    if (flip) {
+      mesher.join(rows[k + 1], rows[k]);
+    } else {
+      mesher.join(rows[k], rows[k + 1]);
+    }
+  }
+}
+
+// The inner parameters of a row_params list (its end points left out).
+std::vector<double> inner(const std::vector<double>& params) { return {params.begin() + 1, params.end() - 1}; }
+
+void append(Mesh& to, const Mesh& from) {
+  const Index v0 = to.num_vertices(), f0 = to.num_faces();
+  to.vertices.conservativeResize(v0 + from.num_vertices(), 3);
+  to.vertices.bottomRows(from.num_vertices()) = from.vertices;
+  to.faces.conservativeResize(f0 + from.num_faces(), 3);
+  to.faces.bottomRows(from.num_faces()) = (from.faces.array() + v0).matrix();
+}
+
+// The hat's dimensions (mm), documented in shapes.h.
+constexpr double kHatLength = 400, kHatTop = 80, kHatFlange = 40, kHatWallHeight = 60;
+
+double hat_wall_height(const ShapeOptions& o) { return o.wall_height_mm.value_or(kHatWallHeight); }
+
+// The length of the straight pieces the fillets' tangents leave on the shortest of flange, wall
+// and half the top, mm (< 0: they do not fit).
+double hat_fillet_room(const ShapeOptions& o) {
+  const double draft = o.draft_deg * kPi / 180, turn = kPi / 2 - draft;
+  const double tangent = o.fillet_radius_mm * std::tan(turn / 2);
+  const double wall = hat_wall_height(o) / std::cos(draft);
+  return std::min({kHatFlange - tangent, wall / 2 - tangent, kHatTop / 2 - tangent});
+}
+
+Mesh hat(const ShapeOptions& o) {
+  const double height = hat_wall_height(o), r = o.fillet_radius_mm;
+  const double top_half = kHatTop / 2, foot = top_half + height * std::tan(o.draft_deg * kPi / 180);
+  // From +y to −y: along the section (−y on the top) × (+x) is up, the outside of the hat.
+  const FilletedPolyline line({{foot + kHatFlange, 0},
+                               {foot, 0},
+                               {top_half, height},
+                               {-top_half, height},
+                               {-foot, 0},
+                               {-foot - kHatFlange, 0}},
+                              {r, r, r, r});
+  Section section;
+  section.add_polyline(line);
+  StripMesher mesher;
+  extrude(mesher, section, -kHatLength / 2, kHatLength / 2, o.edge_length_mm);
+  return mesher.finish();
+}
+
+// The rib-lip's dimensions (mm), documented in shapes.h.
+constexpr double kPlateX = 300, kPlateY = 200, kRibHalfLength = 120, kRibThickness = 2, kRibHeight = 40;
+constexpr double kLipHalfLength = 100, kLipY0 = 10, kLipY1 = 70, kLipThickness = 2;
+
+Mesh rib_lip(const ShapeOptions& o) {
+  const double h = o.edge_length_mm;
+  Mesh mesh = grid_surface(segments(kPlateX, h), segments(kPlateY, kRowRatio * h), [](double u, double v) {
+    return Vector3d((u - 0.5) * kPlateX, (v - 0.5) * kPlateY, 0);
+  });
+
+  {  // The rib: wall +y (up), top (towards −y), wall −y (down), open at the bottom.
+    const double height = o.wall_height_mm.value_or(kRibHeight), t = kRibThickness / 2;
+    Section section;
+    section.add_line({t, 0}, {t, height});
+    section.add_line({t, height}, {-t, height});
+    section.add_line({-t, height}, {-t, 0});
+    StripMesher mesher;
+    const Extrusion e = extrude(mesher, section, -kRibHalfLength, kRibHalfLength, h);
+    // End caps: from the +y wall (bottom to top) to the −y wall, through columns at the top's
+    // inner points; (+z) × (−y) is +x, outward at the last row.
+    for (const bool at_end : {false, true}) {
+      const StripMesher::Row& row = at_end ? e.last : e.first;
+      const SectionRow& sampled = at_end ? e.last_sampled : e.first_sampled;
+      const StripMesher::Row top = piece_indices(row, sampled, 1);
+      const std::vector<double> w = inner(sampled.piece_params[1]);
+      cap(mesher, piece_indices(row, sampled, 0), reversed(piece_indices(row, sampled, 2)), w,
+          std::vector<Index>(w.size(), -1), {top.begin() + 1, top.end() - 1}, !at_end);
+    }
+    append(mesh, mesher.finish());
+  }
+
+  {  // The lip, a closed slab: top (towards −y), side y0 (down), underside (towards +y), side y1 (up).
+    const double z0 = o.lip_height_mm, z1 = z0 + kLipThickness;
+    Section section;
+    section.closed = true;
+    section.add_line({kLipY1, z1}, {kLipY0, z1});
+    section.add_line({kLipY0, z1}, {kLipY0, z0});
+    section.add_line({kLipY0, z0}, {kLipY1, z0});
+    section.add_line({kLipY1, z0}, {kLipY1, z1});
+    StripMesher mesher;
+    const Extrusion e = extrude(mesher, section, -kLipHalfLength, kLipHalfLength, h);
+    // End caps: from the top (from y1 to y0) to the underside, through rows at the sides' inner
+    // points; (−y) × (−z) is +x, outward at the last row.
+    for (const bool at_end : {false, true}) {
+      const StripMesher::Row& row = at_end ? e.last : e.first;
+      const SectionRow& sampled = at_end ? e.last_sampled : e.first_sampled;
+      const StripMesher::Row side0 = piece_indices(row, sampled, 1), side1 = reversed(piece_indices(row, sampled, 3));
+      cap(mesher, piece_indices(row, sampled, 0), reversed(piece_indices(row, sampled, 2)),
+          inner(sampled.piece_params[1]), {side1.begin() + 1, side1.end() - 1}, {side0.begin() + 1, side0.end() - 1},
+          !at_end);
+    }
+    append(mesh, mesher.finish());
+  }
+  return mesh;
+}
+
 template <typename T>
 bool fail(std::string* error, const char* field, const char* why, T got) {
   if (error) {
@@ -376,7 +615,30 @@ bool ShapeOptions::validate(std::string* error) const {
   if (!(std::isfinite(target_mm) && target_mm > 0)) return fail(error, "target_mm", "> 0 and finite", target_mm);
   if (bpillar_triangles < 1000 || bpillar_triangles > 10'000'000)
     return fail(error, "bpillar_triangles", "within [1000, 10000000]", bpillar_triangles);
+  if (wall_height_mm && !(std::isfinite(*wall_height_mm) && *wall_height_mm > 0 && *wall_height_mm <= 500))
+    return fail(error, "wall_height_mm", "finite and within (0, 500] mm", *wall_height_mm);
+  if (!(std::isfinite(draft_deg) && draft_deg >= 0 && draft_deg <= 45))
+    return fail(error, "draft_deg", "finite and within [0, 45] degrees", draft_deg);
+  if (!(std::isfinite(fillet_radius_mm) && fillet_radius_mm > 0))
+    return fail(error, "fillet_radius_mm", "> 0 and finite", fillet_radius_mm);
+  if (!(std::isfinite(lip_height_mm) && lip_height_mm >= 1 && lip_height_mm <= 500))
+    return fail(error, "lip_height_mm", "finite and within [1, 500] mm", lip_height_mm);
   if (error) error->clear();
+  return true;
+}
+
+bool ShapeOptions::validate(Shape shape, std::string* error) const {
+  if (!validate(error)) return false;
+  if (shape == Shape::kHat && hat_fillet_room(*this) <= 0) {
+    // The largest radius that still leaves straight pieces, at this height and draft.
+    ShapeOptions unit = *this;
+    unit.fillet_radius_mm = 1;
+    const double tangent_per_mm = std::tan((kPi / 2 - draft_deg * kPi / 180) / 2);
+    const double limit = (hat_fillet_room(unit) + tangent_per_mm) / tangent_per_mm;
+    std::ostringstream why;
+    why << "< " << limit << " mm for the hat's fillets to fit its flanges, walls and top";
+    return fail(error, "fillet_radius_mm", why.str().c_str(), fillet_radius_mm);
+  }
   return true;
 }
 
@@ -405,6 +667,10 @@ Mesh generate_shape(Shape shape, const ShapeOptions& options) {
       return hill(h, options.target_mm);
     case Shape::kBpillar:
       return bpillar(options.bpillar_triangles);
+    case Shape::kHat:
+      return hat(options);
+    case Shape::kRibLip:
+      return rib_lip(options);
   }
   return {};
 }

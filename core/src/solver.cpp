@@ -12,7 +12,10 @@ namespace sprayplan {
 namespace {
 
 void project(Eigen::VectorXd& d, Eigen::VectorXd& t, const Bounds& b) {
-  d = d.cwiseMax(b.d_min).cwiseMin(b.d_max);
+  if (b.d_lo.size() == d.size() && b.d_hi.size() == d.size())
+    d = d.cwiseMax(b.d_lo).cwiseMin(b.d_hi);
+  else
+    d = d.cwiseMax(b.d_min).cwiseMin(b.d_max);
   t = t.cwiseMax(0.0);
   if (b.t_max.size() == t.size()) t = t.cwiseMin(b.t_max);
 }
@@ -117,8 +120,8 @@ SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, con
   Eigen::VectorXd x(nd + nt), lb(nd + nt), ub(nd + nt);
   for (Index j = 0; j < nd; ++j) {
     x[j] = d[j] / ud[j];
-    lb[j] = bounds.d_min / ud[j];
-    ub[j] = bounds.d_max / ud[j];
+    lb[j] = bounds.lo(j) / ud[j];
+    ub[j] = bounds.hi(j) / ud[j];
   }
   for (Index j = 0; j < nt; ++j) {
     x[nd + j] = t[j] / ut[j];

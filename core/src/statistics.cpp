@@ -31,14 +31,15 @@ ErrorStats error_stats(const Eigen::VectorXd& e, const std::vector<std::uint8_t>
   return st;
 }
 
-Eigen::VectorXd boundary_distance(const Mesh& mesh, const MeshTopology& topo, const Points& pts, double cap) {
+Eigen::VectorXd edge_distance(const Mesh& mesh, const std::vector<std::array<Index, 2>>& edges, const Points& pts,
+                              double cap) {
   const Index n = static_cast<Index>(pts.rows());
   Eigen::VectorXd out = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::infinity());
-  if (topo.boundary_edges.empty() || n == 0) return out;
+  if (edges.empty() || n == 0) return out;
   // Probes every `cell/2` along each edge; a point's nearest edge has a probe within
   // dist + cell/4, so growing the search ring by ring finds it.
   double longest = 0;
-  for (const auto& e : topo.boundary_edges)
+  for (const auto& e : edges)
     longest = std::max(longest, (mesh.vertices.row(e[0]) - mesh.vertices.row(e[1])).norm());
   const Eigen::AlignedBox3d box = bounding_box(mesh);
   const double cell = std::max(longest, 1e-3 * box.diagonal().norm());
@@ -46,9 +47,9 @@ Eigen::VectorXd boundary_distance(const Mesh& mesh, const MeshTopology& topo, co
   std::vector<Index> probe_edge;
   {
     std::vector<Eigen::Vector3d> p;
-    for (size_t k = 0; k < topo.boundary_edges.size(); ++k) {
-      const Eigen::Vector3d a = mesh.vertices.row(topo.boundary_edges[k][0]);
-      const Eigen::Vector3d b = mesh.vertices.row(topo.boundary_edges[k][1]);
+    for (size_t k = 0; k < edges.size(); ++k) {
+      const Eigen::Vector3d a = mesh.vertices.row(edges[k][0]);
+      const Eigen::Vector3d b = mesh.vertices.row(edges[k][1]);
       const int pieces = std::max(1, static_cast<int>(std::ceil((b - a).norm() / (0.5 * cell))));
       for (int q = 0; q <= pieces; ++q) {
         p.push_back(a + (b - a) * (static_cast<double>(q) / pieces));
@@ -59,8 +60,8 @@ Eigen::VectorXd boundary_distance(const Mesh& mesh, const MeshTopology& topo, co
     for (size_t k = 0; k < p.size(); ++k) probes.row(static_cast<Index>(k)) = p[k];
   }
   auto segment_distance = [&](const Eigen::Vector3d& x, Index k) {
-    const Eigen::Vector3d a = mesh.vertices.row(topo.boundary_edges[k][0]);
-    const Eigen::Vector3d ab = mesh.vertices.row(topo.boundary_edges[k][1]).transpose() - a;
+    const Eigen::Vector3d a = mesh.vertices.row(edges[k][0]);
+    const Eigen::Vector3d ab = mesh.vertices.row(edges[k][1]).transpose() - a;
     const double t = std::clamp((x - a).dot(ab) / std::max(ab.squaredNorm(), 1e-300), 0.0, 1.0);
     return (x - (a + t * ab)).norm();
   };
@@ -89,6 +90,10 @@ Eigen::VectorXd boundary_distance(const Mesh& mesh, const MeshTopology& topo, co
     }
   }
   return out;
+}
+
+Eigen::VectorXd boundary_distance(const Mesh& mesh, const MeshTopology& topo, const Points& pts, double cap) {
+  return edge_distance(mesh, topo.boundary_edges, pts, cap);
 }
 
 std::vector<std::uint8_t> near_other_owner(const Points& points, const std::vector<Index>& owner, double radius) {

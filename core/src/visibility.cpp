@@ -133,17 +133,19 @@ void SampleIndex::cone_candidates(const Eigen::Vector3d& b, const Eigen::Vector3
 
 PairSet compute_visibility(const SampleIndex& samples, const Points& base, const Points& dir,
                            const Eigen::VectorXd& distance, const VisibilityOptions& opt, OcclusionBackend& backend,
-                           VisibilitySummary* summary) {
+                           VisibilitySummary* summary, const DistanceIntervals& intervals) {
   const auto t0 = Clock::now();
   const Index n = static_cast<Index>(base.rows());
   const double cos_gamma = std::cos(opt.opening_angle_deg * std::numbers::pi / 180);
   // Per-gun candidate lists, filled in parallel, then concatenated in gun order.
   std::vector<std::vector<Index>> lists(static_cast<size_t>(n));
+  const bool own = intervals.size() == n && n > 0;
 #pragma omp parallel for schedule(dynamic, 64)
-  for (Index j = 0; j < n; ++j)
-    samples.cone_candidates(base.row(j).transpose(), dir.row(j).transpose(),
-                            opt.at_current_distance ? distance[j] : opt.distance_min_mm,
-                            opt.at_current_distance ? distance[j] : opt.distance_max_mm, cos_gamma, lists[j]);
+  for (Index j = 0; j < n; ++j) {
+    double lo = own ? intervals.lo_mm[j] : opt.distance_min_mm, hi = own ? intervals.hi_mm[j] : opt.distance_max_mm;
+    if (opt.at_current_distance) lo = hi = distance[j];
+    samples.cone_candidates(base.row(j).transpose(), dir.row(j).transpose(), lo, hi, cos_gamma, lists[j]);
+  }
   PairSet cand;
   cand.offsets.assign(static_cast<size_t>(n) + 1, 0);
   for (Index j = 0; j < n; ++j) cand.offsets[j + 1] = cand.offsets[j] + static_cast<std::int64_t>(lists[j].size());

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "embree_scene.h"
 #include "sprayplan/error.h"
 #include "sprayplan/visibility.h"
 
@@ -17,20 +18,7 @@ class EmbreeBackend final : public OcclusionBackend {
     device_ = rtcNewDevice(nullptr);
     if (!device_) throw environment_error("Embree could not create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
     scene_ = rtcNewScene(device_);
-    RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-    // Embree reads vertex buffers 16 bytes past their end: one spare vertex of padding.
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                          3 * sizeof(float), static_cast<size_t>(mesh.num_vertices()) + 1));
-    for (Index i = 0; i < mesh.num_vertices(); ++i)
-      for (int c = 0; c < 3; ++c) v[3 * i + c] = static_cast<float>(mesh.vertices(i, c));
-    for (int c = 0; c < 3; ++c) v[3 * mesh.num_vertices() + c] = 0;
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                               3 * sizeof(unsigned), static_cast<size_t>(mesh.num_faces())));
-    for (Index f = 0; f < mesh.num_faces(); ++f)
-      for (int c = 0; c < 3; ++c) idx[3 * f + c] = static_cast<unsigned>(mesh.faces(f, c));
-    rtcCommitGeometry(geom);
-    rtcAttachGeometry(scene_, geom);
-    rtcReleaseGeometry(geom);
+    attach_triangles(device_, scene_, mesh);
     rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_HIGH);
     rtcCommitScene(scene_);
     if (rtcGetDeviceError(device_) != RTC_ERROR_NONE) throw environment_error("Embree could not build the scene");

@@ -37,7 +37,8 @@ std::size_t payload_bytes(const PatchTask& m) {
                                                m.background_mm.size() + m.start_distance_mm.size() + m.start_time_s.size()) +
                   m.interior.size() + 32;
   for (const PatchTask::Level& l : m.levels)
-    b += 4 * l.gun_ids.size() + 8 * static_cast<std::size_t>(l.base.size() + l.direction.size()) + l.on_strip.size() + 16;
+    b += 4 * l.gun_ids.size() + 8 * static_cast<std::size_t>(l.base.size() + l.direction.size()) + l.on_strip.size() +
+         8 * static_cast<std::size_t>(l.distance_lo_mm.size() + l.distance_hi_mm.size()) + 16;
   return b;
 }
 
@@ -102,6 +103,12 @@ bool validate(const PatchTask& m, std::string* why, Index sample_count) {
       return fail(why, at + ": bad gun data on level " + std::to_string(l));
     for (Index j = 0; j < n; ++j)
       if (std::abs(g.direction.row(j).norm() - 1) > 1e-6) return fail(why, at + ": a gun direction is not a unit vector");
+    if (g.distance_lo_mm.size() != n || g.distance_hi_mm.size() != n)
+      return fail(why, at + ": distance intervals of level " + std::to_string(l) + " do not match its guns");
+    for (Index j = 0; j < n; ++j)
+      if (!(g.distance_lo_mm[j] <= g.distance_hi_mm[j]) || !std::isfinite(g.distance_hi_mm[j]) ||
+          g.distance_lo_mm[j] <= 0)
+        return fail(why, at + ": an empty or non-finite distance interval on level " + std::to_string(l));
   }
   const Index n0 = static_cast<Index>(m.levels[0].gun_ids.size());
   if (m.start_distance_mm.size() != m.start_time_s.size() || (m.start_distance_mm.size() != 0 && m.start_distance_mm.size() != n0))

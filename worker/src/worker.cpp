@@ -70,6 +70,7 @@ PatchResult solve_patch(const JobContext& ctx, const PatchTask& task, const std:
       levels[l].base = task.levels[l].base;
       levels[l].direction = task.levels[l].direction;
       levels[l].on_strip = task.levels[l].on_strip;
+      levels[l].interval = {task.levels[l].distance_lo_mm, task.levels[l].distance_hi_mm};
     }
     // The round of the weighted least squares is chosen by the patch's own interior samples:
     // the halo's far edge is covered only partly by the patch's guns.
@@ -81,10 +82,9 @@ PatchResult solve_patch(const JobContext& ctx, const PatchTask& task, const std:
     vis.distance_max_mm = s.distance_max_mm;
     vis.opening_angle_deg = s.opening_angle_deg;
     std::int64_t finest_pairs = 0;
-    const VisibilityFn visibility = [&](const Points& base, const Points& dir, const Eigen::VectorXd& d,
-                                        VisibilitySummary* summary) {
+    const VisibilityFn visibility = [&](const GunLevel& level, const Eigen::VectorXd& d, VisibilitySummary* summary) {
       const auto tv = Clock::now();
-      PairSet p = compute_visibility(index, base, dir, d, vis, *ctx.backend, summary);
+      PairSet p = compute_visibility(index, level.base, level.direction, d, vis, *ctx.backend, summary, level.interval);
       r.visibility_s += seconds_since(tv);
       finest_pairs = p.size();
       return p;

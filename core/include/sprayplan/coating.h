@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 
+#include "sprayplan/admissible.h"
 #include "sprayplan/deposition.h"
 #include "sprayplan/mesh.h"
 #include "sprayplan/visibility.h"
@@ -17,6 +18,9 @@ struct GunState {
   Points direction;
   Eigen::VectorXd distance_mm;
   Eigen::VectorXd time_s;
+  /// Each gun's admissible interval (SPEC §2), or empty when unknown (a gun set read from a
+  /// file without the columns).
+  DistanceIntervals interval = {};
 
   Index size() const { return static_cast<Index>(base.rows()); }
   Points positions() const { return gun_positions(base, direction, distance_mm); }

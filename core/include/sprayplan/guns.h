@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "sprayplan/admissible.h"
 #include "sprayplan/mesh.h"
 #include "sprayplan/sampling.h"
 
@@ -24,7 +25,11 @@ struct GunSurface {
   Mesh mesh;
   MeshTopology topology;
   Index workpiece_faces = 0;  // faces [0, workpiece_faces) belong to the workpiece
-  Points vertex_directions;   // #V × 3 unit vectors
+  Points vertex_directions;   // #V × 3 unit vectors (smoothed across everything)
+  /// #F·3 × 3: the direction at corner k of face f (row 3f + k), smoothed only within the
+  /// corner's side of any crease. n_j interpolates these.
+  Points corner_directions;
+  Index crease_edges = 0;
   double strip_width_mm = 0;
   /// For every face, the workpiece face it is or continues (a strip face: its boundary face).
   std::vector<Index> source_face;
@@ -36,9 +41,11 @@ struct GunSurface {
 /// replacing every vector by the renormalised mean of its adjacent vertices' vectors.
 Points smoothed_vertex_directions(const Mesh& mesh, const MeshTopology& topology, int iterations);
 
-/// strip_width_mm = 0 gives the workpiece alone.
+/// strip_width_mm = 0 gives the workpiece alone. Directions are not smoothed across convex
+/// edges sharper than crease_angle_deg (180: smoothed across everything, the paper's rule), so
+/// a gun near a CAD part's outer edge aims at its own face instead of across the edge.
 GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topology, double strip_width_mm,
-                             int smoothing_iterations = 5);
+                             int smoothing_iterations = 5, double crease_angle_deg = 180);
 
 struct GunLevel {
   double spacing_mm = 0;
@@ -46,9 +53,14 @@ struct GunLevel {
   Points direction;                 // #N × 3 unit n_j, surface -> gun
   std::vector<std::uint8_t> on_strip;  // #N, 1 where b_j lies on the virtual strip
   std::vector<Index> workpiece_face;   // #N, the workpiece face b_j lies on or continues
+  /// Each gun's admissible distance interval (SPEC §2); empty: [d_min, d_max] for all.
+  DistanceIntervals interval;
   TurkSummary turk;
+  AdmissibilitySummary admissibility;  // of the guns Turk placed, before the drop
 
   Index size() const { return static_cast<Index>(base.rows()); }
+  /// The guns `keep` (ascending indices), in that order.
+  GunLevel select(const std::vector<Index>& keep) const;
 };
 
 struct GunLayoutOptions {

@@ -54,6 +54,7 @@ struct LevelReport {
   double spacing_mm = 0;
   Index guns = 0;
   std::int64_t pairs = 0;
+  Index unreached_samples = 0;    // samples no gun of this level reaches: they do not count in Z
   VisibilitySummary visibility;
   double transfer_scale = 1;      // N_coarse/N_fine (1 on the coarsest level)
   double global_correction = 1;   // c*/c: the closed-form correction of the transferred times
@@ -79,9 +80,9 @@ struct HierarchyResult {
   std::int64_t pair_evaluations = 0;
 };
 
-/// Visibility of the samples from guns at the given distances.
-using VisibilityFn =
-    std::function<PairSet(const Points& base, const Points& direction, const Eigen::VectorXd& distance, VisibilitySummary*)>;
+/// Visibility of the samples from a level's guns at the given distances (the candidate cones
+/// over each gun's own interval, level.interval).
+using VisibilityFn = std::function<PairSet(const GunLevel& level, const Eigen::VectorXd& distance, VisibilitySummary*)>;
 
 struct SampleData {
   const Points& position;
@@ -115,6 +116,8 @@ struct WlsOutcome {
 /// The weighted least squares rounds of SPEC §4 from the solution (d, t) that `first` reached
 /// with weights `w`: w_i ← w_i·|S_i − A_i|, clamped, renormalised, solved again warm-started,
 /// while the interior maximum error improves (at most `rounds`); d, t end at the best round.
+/// Samples that no gun reaches (no pair) keep weight 0 and stay out of the maximum: their
+/// error is not the solver's to fix.
 WlsOutcome weighted_rounds(Objective& objective, Eigen::VectorXd& d, Eigen::VectorXd& t,
                            const std::vector<std::uint8_t>& interior, Eigen::VectorXd w, const SolverSummary& first,
                            int rounds, const HierarchyOptions& options, const Bounds& bounds,

@@ -48,7 +48,10 @@ inline constexpr double kDegenerateAreaFraction = 1e-12;
 /// `target_mm` is in mm whatever the file's units and is not scaled; it must be finite and > 0.
 /// Throws Error(kInput) with one line "cannot read workpiece 'PATH': WHAT" for a missing,
 /// unreadable, empty, truncated or invalid file, a mesh without triangles, a non-finite coordinate
-/// or an out-of-range index; Error(kUsage) when the options do not validate.
+/// (also after unit_scale), a vertex farther outside the rest of the part than 10 times its size
+/// (a corrupt coordinate; meshes of 200 vertices or more) or an out-of-range index (also where
+/// assimp would drop the face); Error(kUsage) when the options do not validate. Warns when the
+/// part's largest extent is under 20 mm, naming the --units that would make it plausible.
 Mesh load_mesh(const std::string& path, const MeshLoadOptions& options = {}, MeshLoadReport* report = nullptr);
 
 /// One double per vertex, written as a PLY vertex property of that name.

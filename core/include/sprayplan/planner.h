@@ -14,6 +14,8 @@
 #include "sprayplan/guns.h"
 #include "sprayplan/hierarchy.h"
 #include "sprayplan/mesh.h"
+#include "sprayplan/orientation.h"
+#include "sprayplan/recompute.h"
 #include "sprayplan/sampling.h"
 #include "sprayplan/solver.h"
 #include "sprayplan/statistics.h"
@@ -28,6 +30,22 @@ struct PlanOptions {
   int levels = 3;                    // coarsest spacing 4.7·2 = 9.4 mm ≤ R
   double distance_min_mm = 32.5;
   double distance_max_mm = 65;
+  /// Free radius around every gun position (SPEC §2, admissible guns), mm.
+  double clearance_mm = 15;
+  /// A gun with no admissible distance along its smoothed direction is tilted by up to this
+  /// (degrees) to find room (admissible.h); 0 drops it.
+  double max_tilt_deg = 45;
+  /// Edges whose faces turn by more than this are creases (sharp features): the statistics are
+  /// also given without a band of R around them. 180: none.
+  double crease_angle_deg = 40;
+  /// Stop the direction smoothing at convex creases (guns near a CAD edge aim at their own
+  /// face). Off by default: measured worse than the paper's smoothing on closed CAD parts
+  /// (docs/real-parts.md), since a face's edge then gets only half a footprint, like a boundary
+  /// without its strip. Concave creases are always smoothed across: the tilt keeps the guns
+  /// clear of the other wall.
+  bool crease_directions = false;
+  /// A warning when the interior maximum error (reachable samples) exceeds this, percent.
+  double warn_above_pct = 10;
   DepositionOptions deposition;
   double cd = 5;
   double ct = 5;
@@ -45,9 +63,15 @@ struct PlanOptions {
   /// The independent evaluation set has spacing sample_spacing_mm / dense_factor (about
   /// dense_factor² times the samples); 0 skips it.
   double dense_factor = 2.0;
-  // Recorded in the report; applied when the mesh is loaded.
+  /// Closed solids coated on the outside and every component's winding made consistent
+  /// (orientation.h) before anything else; false keeps the file's winding as it is.
+  bool orient = true;
+  /// Applied after the orientation: coats the other side of everything (the loader must not
+  /// flip as well).
   bool flip = false;
-  double unit_scale = 1.0;
+  // Recorded in the report; applied when the mesh is loaded.
+  double unit_scale = 1.0;            // file units -> mm, --units included (finalise multiplies them)
+  std::string units = "mm";           // --units as given: mm, cm, m or in
 
   bool validate(std::string* error) const;
   /// R = ((d_min + d_max)/2)·tan γ (SPEC §5).
@@ -61,8 +85,22 @@ struct EvaluatedPoints {
   SurfacePoints points;
   Eigen::VectorXd target_mm, thickness_mm, rel_error, boundary_distance_mm;
   std::vector<std::uint8_t> interior;
+  /// 1 where some gun, somewhere in its admissible interval, has the point in its cone, facing
+  /// it, with the segment from the gun's final position clear (SPEC §2).
+  std::vector<std::uint8_t> reachable;
+  /// Over the reachable points (all, interior); the unreachable ones are counted apart and never
+  /// averaged in.
   ErrorStats all, inner;
+  /// 1 within the footprint radius R of a crease (PlanOptions::crease_angle_deg).
+  std::vector<std::uint8_t> near_crease;
+  /// Over the reachable points farther than R from every crease: faces judged apart from edges.
+  ErrorStats away_from_creases;
+  Index unreachable = 0;
   std::int64_t pairs = 0;
+
+  double unreachable_share() const {
+    return points.size() > 0 ? static_cast<double>(unreachable) / static_cast<double>(points.size()) : 0.0;
+  }
 };
 
 /// One patch of a distributed run, for report.json.
@@ -117,6 +155,13 @@ struct PlanResult {
   GunState guns;                    // the finest level, final
   std::vector<std::uint8_t> on_strip;
   std::vector<Index> level_sizes;   // guns per level, coarsest first
+  /// Per level, coarsest first: the guns Turk placed, those dropped (no admissible distance)
+  /// and those whose interval is shorter than [d_min, d_max].
+  std::vector<AdmissibilitySummary> admissibility;
+  OrientationReport orientation;
+  std::vector<std::array<Index, 2>> creases;  // edges sharper than options.crease_angle_deg
+  RecomputeSummary recompute;                 // the self-check of the sample thickness
+  bool guns_input_given = false;              // evaluate: the guns came from a file
   HierarchyResult hierarchy;
   double strip_width_mm = 0, strip_area_mm2 = 0, surface_area_mm2 = 0;
   double total_spray_time_s = 0;

@@ -18,6 +18,9 @@
 //   T elsewhere, r = hypot(x, y) (the paper's §6 Fig. 5): 1.5·T at the centre.
 // - bpillar: a car B-pillar mould like the paper's §6 workpiece (48,064 triangles, ~0.32 m²),
 //   see below.
+// - hat: a straight hat section like a B-pillar's (steep walls, small fillets), see below.
+// - rib-lip: sheet parts close to each other: a plate with a thin rib and an overhanging lip,
+//   see below.
 // Only hill fills Mesh::vertex_target_mm; every other shape leaves it empty.
 //
 // Meshing: every surface is a stack of rows of points joined pairwise by triangle strips, each
@@ -52,6 +55,33 @@
 // - Mesh: rows across the part at even arc-length steps along the spine, points at even
 //   arc-length steps along each row's section, offset rows as above, with one spacing chosen so
 //   that the count comes within 1 % of bpillar_triangles (3.9 mm edges at 48,000). Deterministic.
+//
+// hat construction (x along the length, y across, z up): the section, from +y to −y: flange
+// 40 mm – fillet – wall – fillet – top 80 mm – fillet – wall – fillet – flange 40 mm, extruded
+// over x ∈ [-200, 200]. The flanges lie in z = 0, the top in z = H (wall_height_mm, default 60),
+// centred on y = 0; both walls lean outwards by the draft δ (draft_deg, default 5°: near
+// vertical) from the vertical. Widths and the height are measured to the sharp corners; all four
+// fillets have radius r (fillet_radius_mm, default 6) and each turns by 90° − δ. The section is
+// 80 + 80 + 2·H/cos δ + 4·(r·τ − 2·r·tan(τ/2)) long (τ = 90° − δ in rad): 272.1 mm and 0.109 m²
+// at the defaults. Coated side: the outside of the hat (normals up on the top and flanges,
+// outwards on the walls). Mesh: rows across the part (constant x) √3/2·h apart, offset as above;
+// every straight piece and every fillet arc of a row gets its own even spacing of about h
+// (edge_length_mm; at least two segments on a piece longer than 1.2·h, and no offset on a piece
+// of fewer than three), so the fillets' tangent points are vertices and the fillet vertices lie
+// on the arcs. One open surface, a single boundary loop.
+//
+// rib-lip construction (x, y in the plate, z up), three components that do not share vertices:
+// - plate: [-150, 150] × [-100, 100] in z = 0, coated from above (normals +z), one open sheet.
+// - rib: a thin wall standing on the plate, a 2 mm thick box over x ∈ [-120, 120],
+//   y ∈ [-1, 1], z ∈ [0, H] (wall_height_mm, default 40) with its two walls, its top and its two
+//   end faces but open at the bottom, where it stands on the plate; normals outwards.
+// - lip: an overhanging shelf held free above the plate, a closed slab 2 mm thick over
+//   x ∈ [-100, 100], y ∈ [10, 70] (60 mm deep, 9 mm from the rib), its underside at
+//   z = L (lip_height_mm, default 25) and its top at L + 2; normals outwards: the top is coated
+//   from above, the underside faces the plate.
+// Area 60,000 + (2·240·H + 2·240 + 2·2·H) + (2·200·60 + 2·200·2 + 2·60·2) mm² (0.1049 m² at
+// the defaults). Every planar face is meshed like the plane (edges about h; the 2 mm faces get
+// one segment across while h ≥ 1.67 mm).
 
 #include <optional>
 #include <string>
@@ -62,10 +92,21 @@
 
 namespace sprayplan {
 
-enum class Shape { kPlane, kCylinder, kSphere, kSaddle, kInteriorCylinder, kInteriorSphere, kHill, kBpillar };
+enum class Shape {
+  kPlane,
+  kCylinder,
+  kSphere,
+  kSaddle,
+  kInteriorCylinder,
+  kInteriorSphere,
+  kHill,
+  kBpillar,
+  kHat,
+  kRibLip
+};
 
 /// Parses "plane", "cylinder", "sphere", "saddle", "interior-cylinder", "interior-sphere", "hill",
-/// "bpillar" (exactly these spellings); nullopt otherwise.
+/// "bpillar", "hat", "rib-lip" (exactly these spellings); nullopt otherwise.
 std::optional<Shape> parse_shape(std::string_view name);
 /// The name parse_shape accepts for the shape.
 std::string_view shape_name(Shape shape);
@@ -80,13 +121,25 @@ struct ShapeOptions {
   double target_mm = 1.0;
   /// Approximate triangle count of the bpillar (met within 1 %). Allowed: [1000, 10,000,000].
   int bpillar_triangles = 48000;
+  /// hat: the wall height H; rib-lip: the rib's height. Unset: the shape's default (hat 60 mm,
+  /// rib-lip 40 mm). Allowed: (0, 500] mm.
+  std::optional<double> wall_height_mm;
+  /// hat: the walls' draft from the vertical, degrees. Allowed: [0, 45].
+  double draft_deg = 5;
+  /// hat: the radius of all four fillets, mm. Allowed: > 0, and (validate(Shape, ...)) small
+  /// enough that the fillets leave straight flanges, walls and top.
+  double fillet_radius_mm = 6;
+  /// rib-lip: the height of the lip's underside above the plate, mm. Allowed: [1, 500].
+  double lip_height_mm = 25;
 
   /// True when every field is valid; otherwise false, and `error` (if not null) names the bad
   /// field and why.
   bool validate(std::string* error) const;
+  /// validate(error), and the checks that depend on the shape (the hat's fillets must fit).
+  bool validate(Shape shape, std::string* error) const;
 };
 
-/// The shape's mesh, placed as the header comment says. Expects options that validate().
+/// The shape's mesh, placed as the header comment says. Expects options that validate(shape).
 Mesh generate_shape(Shape shape, const ShapeOptions& options = {});
 
 }  // namespace sprayplan

@@ -65,6 +65,12 @@ struct SolverOptions {
 struct Bounds {
   double d_min = 32.5, d_max = 65;
   Eigen::VectorXd t_max;  // per gun, or empty for +inf
+  /// Per-gun distance bounds (each gun's admissible interval, SPEC §2), or empty for
+  /// [d_min, d_max].
+  Eigen::VectorXd d_lo, d_hi;
+
+  double lo(Index j) const { return d_lo.size() > j ? d_lo[j] : d_min; }
+  double hi(Index j) const { return d_hi.size() > j ? d_hi[j] : d_max; }
 };
 
 struct SolverSummary {

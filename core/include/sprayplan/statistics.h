@@ -4,6 +4,7 @@
 // the mesh boundary than the footprint radius R).
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -31,6 +32,10 @@ ErrorStats error_stats(const Eigen::VectorXd& rel_error, const std::vector<std::
 /// footprint radii.
 Eigen::VectorXd boundary_distance(const Mesh& mesh, const MeshTopology& topology, const Points& points,
                                   double cap_mm = std::numeric_limits<double>::infinity());
+
+/// The same for any set of mesh edges (vertex pairs), e.g. the creases.
+Eigen::VectorXd edge_distance(const Mesh& mesh, const std::vector<std::array<Index, 2>>& edges, const Points& points,
+                              double cap_mm = std::numeric_limits<double>::infinity());
 
 /// 1 where a point of another owner lies within `radius_mm`: the band along the borders
 /// between patches where seams would show. Spatial hash, O(points).

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "sprayplan/admissible.h"
 #include "sprayplan/mesh.h"
 
 namespace sprayplan {
@@ -109,10 +110,13 @@ std::string embree_description();
 /// Every segment against every triangle in double precision: the test oracle, O(pairs × faces).
 std::unique_ptr<OcclusionBackend> make_brute_force_backend(const Mesh& occluders);
 
-/// Guns: base points b_j, unit directions n_j, current distances d_j.
+/// Guns: base points b_j, unit directions n_j, current distances d_j. The candidate cones span
+/// each gun's own interval when `intervals` holds one per gun (SPEC §2: admissible guns), else
+/// [options.distance_min_mm, options.distance_max_mm].
 PairSet compute_visibility(const SampleIndex& samples, const Points& gun_base, const Points& gun_direction,
                            const Eigen::VectorXd& distance, const VisibilityOptions& options,
-                           OcclusionBackend& backend, VisibilitySummary* summary = nullptr);
+                           OcclusionBackend& backend, VisibilitySummary* summary = nullptr,
+                           const DistanceIntervals& intervals = {});
 
 /// The candidates by testing every sample against every gun: the oracle for the cone query.
 PairSet brute_force_candidates(const Points& sample_positions, const Points& sample_normals, const Points& gun_base,

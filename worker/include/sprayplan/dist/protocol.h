@@ -15,7 +15,7 @@
 
 namespace sprayplan::dist {
 
-inline constexpr std::uint32_t kProtocolVersion = 1;
+inline constexpr std::uint32_t kProtocolVersion = 2;  // 2: per-gun distance intervals
 
 /// How a worker solves a patch: everything of the plan options a patch needs, with the
 /// deposition tables themselves (a worker on another PC cannot read the coordinator's CSV files).
@@ -59,6 +59,7 @@ struct PatchTask {
     std::vector<Index> gun_ids;
     Points base, direction;
     std::vector<std::uint8_t> on_strip;
+    Eigen::VectorXd distance_lo_mm, distance_hi_mm;  // each gun's admissible interval (SPEC §2)
     Index owned_guns = 0;  // [0, owned_guns) are the patch's own
   };
   std::vector<Level> levels;  // coarsest first

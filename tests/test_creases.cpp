@@ -1,0 +1,66 @@
+// Sharp features: which edges are creases, and how the corner groups split the smoothing.
+#include <gtest/gtest.h>
+
+#include "sprayplan/creases.h"
+#include "sprayplan/guns.h"
+#include "test_meshes.h"
+
+namespace sprayplan {
+namespace {
+
+TEST(Creases, ACubeHasTwelveCreasedEdgesSplitByTheGrid) {
+  const Mesh m = test::welded(test::box({0, 0, 0}, {30, 30, 30}, 10));  // 3 cells per edge
+  const MeshTopology t = build_topology(m);
+  EXPECT_EQ(crease_edges(m, t, 40).size(), 12u * 3);
+  EXPECT_TRUE(crease_edges(m, t, 180).empty());
+  EXPECT_TRUE(crease_edges(m, t, 95).empty());  // the cube turns by 90° at its edges
+  Index groups = 0;
+  corner_groups(m, t, 40, &groups);
+  // Convex edges split: every vertex on an edge has one group per face it touches.
+  const Index corners = 8, edge_vertices = 12 * 2, face_vertices = 6 * 4;
+  EXPECT_EQ(groups, corners * 3 + edge_vertices * 2 + face_vertices);
+  corner_groups(m, t, 180, &groups);
+  EXPECT_EQ(groups, m.num_vertices());
+}
+
+TEST(Creases, ConcaveEdgesDoNotSplitTheSmoothing) {
+  // The inside of a box (normals inward): every crease is concave.
+  Mesh m = test::welded(test::box({0, 0, 0}, {30, 30, 30}, 10));
+  flip_orientation(m);
+  const MeshTopology t = build_topology(m);
+  EXPECT_EQ(crease_edges(m, t, 40).size(), 36u);
+  Index groups = 0;
+  corner_groups(m, t, 40, &groups);
+  EXPECT_EQ(groups, m.num_vertices());
+}
+
+TEST(Creases, GunsNearAConvexEdgeAimAtTheirOwnFaceWhenAsked) {
+  const Mesh m = test::welded(test::box({0, 0, 0}, {60, 60, 60}, 5));
+  const MeshTopology t = build_topology(m);
+  const GunSurface smooth = build_gun_surface(m, t, 0, 5, 180);
+  const GunSurface split = build_gun_surface(m, t, 0, 5, 40);
+  EXPECT_EQ(split.crease_edges, 12 * 12);
+  // A point on the top face 2 mm from an edge.
+  SurfacePoints p;
+  p.position.resize(1, 3);
+  p.normal.resize(1, 3);
+  p.barycentric.resize(1, 3);
+  p.face.assign(1, -1);
+  const Points fn = face_normals(m);
+  for (Index f = 0; f < m.num_faces() && p.face[0] < 0; ++f) {
+    const Eigen::Vector3d c = (m.corner(f, 0) + m.corner(f, 1) + m.corner(f, 2)) / 3;
+    if (fn(f, 2) > 0.99 && c.x() < 5 && c.y() > 25 && c.y() < 35) {
+      p.face[0] = f;
+      p.barycentric.row(0) << 1.0 / 3, 1.0 / 3, 1.0 / 3;
+      p.position.row(0) = c;
+      p.normal.row(0) = fn.row(f);
+    }
+  }
+  ASSERT_GE(p.face[0], 0);
+  const Eigen::Vector3d a = interpolate_directions(smooth, p).row(0), b = interpolate_directions(split, p).row(0);
+  EXPECT_LT(a.z(), 0.95);       // smoothed across the edge: tilted towards the side face
+  EXPECT_GT(b.z(), 1 - 1e-12);  // kept to its own face
+}
+
+}  // namespace
+}  // namespace sprayplan
