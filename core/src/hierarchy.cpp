@@ -13,8 +13,12 @@ namespace sprayplan {
 
 namespace {
 
-double max_rel_error(const Eigen::VectorXd& a, const Eigen::VectorXd& s) {
-  return a.size() ? ((a - s).array() / s.array()).abs().maxCoeff() : 0.0;
+/// Over the samples some gun reaches: the progress line must not show the unreachable 100 %.
+double max_rel_error(const Eigen::VectorXd& a, const Eigen::VectorXd& s, const std::vector<std::uint8_t>& reach) {
+  double m = 0;
+  for (Index i = 0; i < a.size(); ++i)
+    if (static_cast<size_t>(i) >= reach.size() || reach[static_cast<size_t>(i)]) m = std::max(m, std::abs(a[i] - s[i]) / s[i]);
+  return m;
 }
 
 /// 1 for the samples that at least one pair reaches.
@@ -175,7 +179,7 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     obj.set_weights(level_weights);
 
     auto report = [&](const std::string& phase, int round, const IterationRecord& r) {
-      if (progress) progress({phase, l, nlev, round, r.iteration, r.terms.z, max_rel_error(obj.last_thickness(), S)});
+      if (progress) progress({phase, l, nlev, round, r.iteration, r.terms.z, max_rel_error(obj.last_thickness(), S, reach)});
       return true;
     };
     if (!transferred) {

@@ -391,6 +391,7 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                       {"spacing_mm", l.spacing_mm},
                       {"guns", l.guns},
                       {"pairs", l.pairs},
+                      {"unreached_samples", l.unreached_samples},
                       {"candidates", l.visibility.candidates},
                       {"transfer_scale", l.transfer_scale},
                       {"global_correction", l.global_correction},

@@ -368,6 +368,13 @@ PlanSetup prepare_plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progre
   {
     Timer timer{r, "admissibility"};
     restrict_to_admissible(setup.levels, r.mesh, o, r.admissibility);
+    // A coarse level that lost every gun has nothing to hand on: the hierarchy starts below it.
+    if (o.solver != SolverKind::kNone && setup.levels.size() > 1) {
+      std::vector<GunLevel> kept;
+      for (size_t l = 0; l < setup.levels.size(); ++l)
+        if (setup.levels[l].size() > 0 || l + 1 == setup.levels.size()) kept.push_back(std::move(setup.levels[l]));
+      setup.levels = std::move(kept);
+    }
     for (const GunLevel& l : setup.levels)
       if (l.size() > 0) r.level_sizes.push_back(l.size());
   }
