@@ -13,11 +13,13 @@
 
 #include "sprayplan/atomic_file.h"
 #include "sprayplan/error.h"
+#include "test_files.h"
 
 namespace sprayplan {
 namespace {
 
 namespace fs = std::filesystem;
+using test::read_all;
 
 fs::path fresh_dir(const std::string& name) {
   const fs::path dir = fs::path(SPRAYPLAN_TEST_TMP_DIR) / "atomic_file" / name;
@@ -26,12 +28,6 @@ fs::path fresh_dir(const std::string& name) {
   return dir;
 }
 
-std::string read_all(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 void put(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
 

@@ -27,11 +27,14 @@
 #include "sprayplan/mesh_io.h"
 #include "sprayplan/planner.h"
 #include "sprayplan/shapes.h"
+#include "test_files.h"
 
 namespace sprayplan {
 namespace {
 
 namespace fs = std::filesystem;
+using test::base64;
+using test::read_all;
 
 constexpr std::uint64_t kSeed = 20261217;
 constexpr int kMutantsPerSeed = 45;
@@ -46,31 +49,11 @@ fs::path fuzz_dir() {
   return dir;
 }
 
-std::string read_all(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 void write_all(const fs::path& p, const std::string& bytes) {
   std::ofstream(p, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
 }
 
-std::string base64(const std::string& in) {
-  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  for (std::size_t i = 0; i < in.size(); i += 3) {
-    std::uint32_t n = static_cast<std::uint8_t>(in[i]) << 16;
-    if (i + 1 < in.size()) n |= static_cast<std::uint8_t>(in[i + 1]) << 8;
-    if (i + 2 < in.size()) n |= static_cast<std::uint8_t>(in[i + 2]);
-    out += t[(n >> 18) & 63];
-    out += t[(n >> 12) & 63];
-    out += i + 1 < in.size() ? t[(n >> 6) & 63] : '=';
-    out += i + 2 < in.size() ? t[n & 63] : '=';
-  }
-  return out;
-}
 
 template <class T>
 void append(std::string& out, T v) {

@@ -14,11 +14,13 @@
 
 #include "sprayplan/error.h"
 #include "sprayplan/mesh_io.h"
+#include "test_files.h"
 
 namespace sprayplan {
 namespace {
 
 namespace fs = std::filesystem;
+using test::base64;
 
 std::string tmp_path(const std::string& name) {
   const fs::path dir = fs::path(SPRAYPLAN_TEST_TMP_DIR) / "mesh_io";
@@ -386,20 +388,6 @@ TEST(MeshIo, OffWithCommentsAndPolygons) {
   EXPECT_EQ(face_normals(m)(0, 2), -1.0);
 }
 
-std::string base64(const std::string& in) {
-  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  for (std::size_t i = 0; i < in.size(); i += 3) {
-    std::uint32_t n = static_cast<std::uint8_t>(in[i]) << 16;
-    if (i + 1 < in.size()) n |= static_cast<std::uint8_t>(in[i + 1]) << 8;
-    if (i + 2 < in.size()) n |= static_cast<std::uint8_t>(in[i + 2]);
-    out += t[(n >> 18) & 63];
-    out += t[(n >> 12) & 63];
-    out += i + 1 < in.size() ? t[(n >> 6) & 63] : '=';
-    out += i + 2 < in.size() ? t[n & 63] : '=';
-  }
-  return out;
-}
 
 TEST(MeshIo, GltfNodeTransformsAreApplied) {
   // The 100 mm square under a parent node translated by (10, 0, 0) and a child translated by
