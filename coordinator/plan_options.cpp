@@ -59,6 +59,8 @@ void add_model_options(CLI::App& app, PlanArguments& a) {
       ->capture_default_str();
   app.add_option("--warn-above", p.warn_above_pct, "warn when the interior maximum error exceeds this (percent)")
       ->capture_default_str();
+  app.add_flag("--no-crease-guns{false}", p.crease_guns,
+               "no extra guns along convex creases (by default one per gun spacing, aimed along the bisector)");
   app.add_flag("--crease-directions", p.crease_directions,
                "stop the gun direction smoothing at convex creases (default: smooth across, as the paper)");
   app.add_option("--clearance", p.clearance_mm,

@@ -62,5 +62,41 @@ TEST(Creases, GunsNearAConvexEdgeAimAtTheirOwnFaceWhenAsked) {
   EXPECT_GT(b.z(), 1 - 1e-12);  // kept to its own face
 }
 
+TEST(Creases, EdgeGunsStandOnConvexEdgesAimedAlongTheBisector) {
+  const Mesh m = test::welded(test::box({0, 0, 0}, {60, 60, 60}, 5));
+  const MeshTopology t = build_topology(m);
+  GunLevel level;
+  level.spacing_mm = 4.7;
+  // Every one of the 144 crease edges is 5 mm long: one gun each.
+  EXPECT_EQ(add_crease_guns(m, t, 40, level), 144);
+  ASSERT_EQ(level.size(), 144);
+  ASSERT_EQ(level.on_strip.size(), 144u);
+  ASSERT_EQ(level.workpiece_face.size(), 144u);
+  for (Index j = 0; j < level.size(); ++j) {
+    const Eigen::Vector3d b = level.base.row(j), n = level.direction.row(j);
+    int on_face_planes = 0, bisector = 0;
+    for (int c = 0; c < 3; ++c) {
+      on_face_planes += std::abs(b[c]) < 1e-9 || std::abs(b[c] - 60) < 1e-9;
+      bisector += std::abs(std::abs(n[c]) - std::sqrt(0.5)) < 1e-12;
+      // Outward: the bisector points away from the cube's centre.
+      if (std::abs(n[c]) > 0.5) {
+        EXPECT_GT(n[c] * (b[c] - 30), 0) << j;
+      }
+    }
+    EXPECT_EQ(on_face_planes, 2) << j << ": " << b.transpose();
+    EXPECT_EQ(bisector, 2) << j << ": " << n.transpose();
+  }
+  // Longer edges get one gun per spacing.
+  GunLevel coarse;
+  coarse.spacing_mm = 2.5;
+  EXPECT_EQ(add_crease_guns(m, t, 40, coarse), 288);
+  // Inside a box every crease is concave: no edge guns.
+  Mesh inside = m;
+  flip_orientation(inside);
+  GunLevel none;
+  none.spacing_mm = 4.7;
+  EXPECT_EQ(add_crease_guns(inside, build_topology(inside), 40, none), 0);
+}
+
 }  // namespace
 }  // namespace sprayplan

@@ -49,7 +49,9 @@ namespace {
 std::pair<double, double> interval_along(const SurfaceQuery& query, const Eigen::Vector3d& b, const Eigen::Vector3d& nj,
                                          const AdmissibilityOptions& o, bool off_surface) {
   const double c = o.clearance_mm;
-  const double free = query.first_hit(b, nj, off_surface ? 0.0 : o.start_offset_mm, o.distance_max_mm + c + 1);
+  // Float coordinates are exact to about 6e-8 of their magnitude: a self-hit lies nearer.
+  const double t_near = off_surface ? 0.0 : std::max(o.start_offset_mm, 4e-7 * b.cwiseAbs().maxCoeff());
+  const double free = query.first_hit(b, nj, t_near, o.distance_max_mm + c + 1);
   const double top = std::min(o.distance_max_mm, free - c);
   double best_lo = o.distance_min_mm, best_hi = o.distance_min_mm - 1;  // empty
   if (top >= o.distance_min_mm) {

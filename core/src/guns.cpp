@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <sstream>
 
 #include "sprayplan/creases.h"
@@ -221,6 +222,40 @@ GunLevel GunLevel::select(const std::vector<Index>& keep) const {
   }
   g.interval = interval.select(keep);
   return g;
+}
+
+Index add_crease_guns(const Mesh& mesh, const MeshTopology& topo, double angle_deg, GunLevel& level) {
+  const Points fn = face_normals(mesh);
+  const double limit = std::cos(angle_deg * std::numbers::pi / 180);
+  std::vector<Eigen::Vector3d> base, dir;
+  std::vector<Index> face;
+  for (Index f = 0; f < mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const Index g = topo.face_neighbors(f, k);
+      if (g <= f || fn.row(f).dot(fn.row(g)) >= limit) continue;
+      const Eigen::Vector3d a = mesh.corner(f, k), b = mesh.corner(f, (k + 1) % 3);
+      Index far = -1;
+      for (int kk = 0; kk < 3; ++kk)
+        if (mesh.faces(g, kk) != mesh.faces(f, k) && mesh.faces(g, kk) != mesh.faces(f, (k + 1) % 3)) far = mesh.faces(g, kk);
+      if (far < 0 || (mesh.vertices.row(far).transpose() - a).dot(fn.row(f).transpose()) >= 0) continue;  // concave
+      const Eigen::Vector3d n = (fn.row(f) + fn.row(g)).normalized().transpose();
+      const int pieces = std::max(1, static_cast<int>(std::lround((b - a).norm() / level.spacing_mm)));
+      for (int q = 0; q < pieces; ++q) {
+        base.push_back(a + (b - a) * ((q + 0.5) / pieces));
+        dir.push_back(n);
+        face.push_back(f);
+      }
+    }
+  const Index n0 = level.size(), n = n0 + static_cast<Index>(base.size());
+  level.base.conservativeResize(n, 3);
+  level.direction.conservativeResize(n, 3);
+  for (size_t k = 0; k < base.size(); ++k) {
+    level.base.row(n0 + static_cast<Index>(k)) = base[k].transpose();
+    level.direction.row(n0 + static_cast<Index>(k)) = dir[k].transpose();
+    level.on_strip.push_back(0);
+    level.workpiece_face.push_back(face[k]);
+  }
+  return static_cast<Index>(base.size());
 }
 
 Points interpolate_directions(const GunSurface& surface, const SurfacePoints& pts) {

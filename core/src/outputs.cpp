@@ -69,6 +69,7 @@ json parameters_json(const PlanOptions& o) {
           {"max_tilt_deg", o.max_tilt_deg},
           {"crease_angle_deg", o.crease_angle_deg},
           {"crease_directions", o.crease_directions},
+          {"crease_guns", o.crease_guns},
           {"warn_above_pct", o.warn_above_pct},
           {"opening_angle_deg", o.deposition.opening_angle_deg},
           {"flow_rate_mm3_per_s", o.deposition.flow_rate_mm3_per_s},

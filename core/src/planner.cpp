@@ -363,6 +363,9 @@ PlanSetup prepare_plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progre
     g.turk.iterations = o.turk_iterations;
     g.finest_only = o.solver == SolverKind::kNone;
     setup.levels = make_gun_levels(surface, g);
+    if (o.crease_guns)
+      for (GunLevel& level : setup.levels)
+        if (level.size() > 0) add_crease_guns(r.mesh, r.topology, o.crease_angle_deg, level);
   }
   notice(progress, "admissible guns");
   {

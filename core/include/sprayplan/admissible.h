@@ -39,8 +39,9 @@ struct AdmissibilityOptions {
   /// (spray guns are 30–60 mm across), and a surface this close inside the cone would take
   /// (d/c)² times the density of the gun's own target.
   double clearance_mm = 15;
-  /// The ray along n_j starts this far off the base point, clear of the base's own triangle.
-  double start_offset_mm = 0.01;
+  /// The ray along n_j starts this far off the base point, clear of the base's own triangle
+  /// (grown with the coordinates' magnitude, as Embree rounds them to float).
+  double start_offset_mm = 1e-3;
   double step_min_mm = 0.05;
   /// A gun with no admissible distance along n_j is re-aimed: directions tilted from n_j by up
   /// to this angle (in rings of 15°, eight azimuths each) are tried, and the one with the

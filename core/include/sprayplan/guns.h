@@ -79,6 +79,12 @@ struct GunLayoutOptions {
 /// with finest_only, the coarser entries stay empty.
 std::vector<GunLevel> make_gun_levels(const GunSurface& surface, const GunLayoutOptions& options);
 
+/// Appends guns along the convex creases (edges sharper than angle_deg whose surface turns away
+/// from its normals), one per level.spacing_mm of edge, each aimed along the bisector of its
+/// two faces' normals: an edge then gets a gun that sprays both faces at the same impact, as a
+/// coating engineer's edge pass does. Returns how many were added.
+Index add_crease_guns(const Mesh& mesh, const MeshTopology& topology, double angle_deg, GunLevel& level);
+
 /// n_j for points on the gun surface (barycentric interpolation, renormalised).
 Points interpolate_directions(const GunSurface& surface, const SurfacePoints& points);
 

@@ -44,6 +44,9 @@ struct PlanOptions {
   /// without its strip. Concave creases are always smoothed across: the tilt keeps the guns
   /// clear of the other wall.
   bool crease_directions = false;
+  /// Extra guns along convex creases, aimed along the bisector of the two faces' normals, one
+  /// per gun spacing of each level (guns.h add_crease_guns).
+  bool crease_guns = true;
   /// A warning when the interior maximum error (reachable samples) exceeds this, percent.
   double warn_above_pct = 10;
   DepositionOptions deposition;
