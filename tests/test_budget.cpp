@@ -46,10 +46,11 @@ TEST(Budget, CountsMatchWhatThePlannerMakes) {
   // are the guns of the finest level (some may be dropped later as inadmissible).
   EXPECT_NEAR(b.strip_area_mm2, s.result.strip_area_mm2, 0.15 * s.result.strip_area_mm2);
   double guns_placed = 0, guns_all = 0;
-  for (const GunLevel& l : s.levels) {
-    const double placed = l.admissibility.guns > 0 ? l.admissibility.guns : l.size();
-    guns_all += placed;
-    guns_placed = placed;
+  // What Turk placed per level, before admissibility drops any.
+  ASSERT_EQ(s.result.admissibility.size(), s.levels.size());
+  for (const AdmissibilitySummary& a : s.result.admissibility) {
+    guns_all += a.guns;
+    guns_placed = a.guns;
   }
   EXPECT_NEAR(b.guns_finest, guns_placed, 0.15 * guns_placed);
   EXPECT_NEAR(b.guns_all_levels, guns_all, 0.15 * guns_all);

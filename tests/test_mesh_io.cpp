@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <limits>
 #include <random>
 #include <string>
@@ -389,22 +390,28 @@ TEST(MeshIo, OffWithCommentsAndPolygons) {
 }
 
 
-TEST(MeshIo, GltfNodeTransformsAreApplied) {
-  // The 100 mm square under a parent node translated by (10, 0, 0) and a child translated by
-  // (0, 20, 30): the mesh must arrive at (10, 20, 30).
+/// A 100 mm square of two triangles as glTF with an embedded buffer: `indices` (6 of them) into
+/// its 4 vertices, and the scene's `nodes` array (node 0 is the root).
+std::string square_gltf(std::initializer_list<std::uint16_t> indices, const std::string& nodes) {
   std::string buf;
-  for (std::uint16_t i : {0, 1, 2, 0, 2, 3}) append(buf, i);
+  for (std::uint16_t i : indices) append(buf, i);
   for (float c : {0.f, 0.f, 0.f, 100.f, 0.f, 0.f, 100.f, 100.f, 0.f, 0.f, 100.f, 0.f}) append(buf, c);
-  const std::string gltf = R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
-    "nodes": [{"translation": [10, 0, 0], "children": [1]}, {"mesh": 0, "translation": [0, 20, 30]}],
+  return R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nodes": )" + nodes + R"(,
     "meshes": [{"primitives": [{"attributes": {"POSITION": 1}, "indices": 0}]}],
     "buffers": [{"byteLength": 60, "uri": "data:application/octet-stream;base64,)" +
-                           base64(buf) + R"("}],
+         base64(buf) + R"("}],
     "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 12, "target": 34963},
                     {"buffer": 0, "byteOffset": 12, "byteLength": 48, "target": 34962}],
     "accessors": [{"bufferView": 0, "componentType": 5123, "count": 6, "type": "SCALAR"},
                   {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC3",
                    "min": [0, 0, 0], "max": [100, 100, 0]}]})";
+}
+
+TEST(MeshIo, GltfNodeTransformsAreApplied) {
+  // The 100 mm square under a parent node translated by (10, 0, 0) and a child translated by
+  // (0, 20, 30): the mesh must arrive at (10, 20, 30).
+  const std::string gltf = square_gltf({0, 1, 2, 0, 2, 3},
+                                       R"([{"translation": [10, 0, 0], "children": [1]}, {"mesh": 0, "translation": [0, 20, 30]}])");
   MeshLoadReport r;
   const Mesh m = load_mesh(write_bytes("square.gltf", gltf), {}, &r);
   EXPECT_EQ(r.format, "gltf");
@@ -720,18 +727,7 @@ TEST(MeshIoBadInput, HugeCountsAreRefusedAtOnce) {
 TEST(MeshIoBadInput, GltfOutOfRangeIndexIsAnError) {
   // The square of GltfNodeTransformsAreApplied with index 7 of 4 vertices: assimp would drop the
   // face and say so only in its log.
-  std::string buf;
-  for (std::uint16_t i : {0, 1, 2, 0, 2, 7}) append(buf, i);
-  for (float c : {0.f, 0.f, 0.f, 100.f, 0.f, 0.f, 100.f, 100.f, 0.f, 0.f, 100.f, 0.f}) append(buf, c);
-  const std::string gltf = R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
-    "nodes": [{"mesh": 0}], "meshes": [{"primitives": [{"attributes": {"POSITION": 1}, "indices": 0}]}],
-    "buffers": [{"byteLength": 60, "uri": "data:application/octet-stream;base64,)" +
-                           base64(buf) + R"("}],
-    "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 12, "target": 34963},
-                    {"buffer": 0, "byteOffset": 12, "byteLength": 48, "target": 34962}],
-    "accessors": [{"bufferView": 0, "componentType": 5123, "count": 6, "type": "SCALAR"},
-                  {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC3",
-                   "min": [0, 0, 0], "max": [100, 100, 0]}]})";
+  const std::string gltf = square_gltf({0, 1, 2, 0, 2, 7}, R"([{"mesh": 0}])");
   expect_input_error(write_bytes("range.gltf", gltf), "some faces refer to vertices that do not exist");
 }
 

@@ -210,7 +210,6 @@ GunLevel GunLevel::select(const std::vector<Index>& keep) const {
   GunLevel g;
   g.spacing_mm = spacing_mm;
   g.turk = turk;
-  g.admissibility = admissibility;
   const Index n = static_cast<Index>(keep.size());
   g.base.resize(n, 3);
   g.direction.resize(n, 3);

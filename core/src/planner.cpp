@@ -81,12 +81,8 @@ void evaluate_points(PlanResult& r, EvaluatedPoints& e, OcclusionBackend& backen
   e.inner = error_stats(e.rel_error, inner);
   const double radius = r.options.footprint_radius_mm();
   const Eigen::VectorXd to_crease = edge_distance(r.mesh, r.creases, e.points.position, radius);
-  e.near_crease.assign(static_cast<size_t>(m), 0);
   std::vector<std::uint8_t> away(static_cast<size_t>(m));
-  for (Index i = 0; i < m; ++i) {
-    e.near_crease[i] = to_crease[i] <= radius;
-    away[i] = e.reachable[i] && !e.near_crease[i];
-  }
+  for (Index i = 0; i < m; ++i) away[i] = e.reachable[i] && to_crease[i] > radius;
   e.away_from_creases = error_stats(e.rel_error, away);
 }
 
@@ -323,7 +319,6 @@ void restrict_to_admissible(std::vector<GunLevel>& levels, const Mesh& mesh, con
     sum.reaimed = reaim_blocked_guns(query, level.base, level.direction, level.interval, a, &level.on_strip);
     sum.dropped -= sum.reaimed;
     level = level.select(admissible_guns(level.interval));
-    level.admissibility = sum;
     summaries.push_back(sum);
   }
 }

@@ -56,7 +56,6 @@ struct GunLevel {
   /// Each gun's admissible distance interval (SPEC §2); empty: [d_min, d_max] for all.
   DistanceIntervals interval;
   TurkSummary turk;
-  AdmissibilitySummary admissibility;  // of the guns Turk placed, before the drop
 
   Index size() const { return static_cast<Index>(base.rows()); }
   /// The guns `keep` (ascending indices), in that order.

@@ -94,8 +94,6 @@ struct EvaluatedPoints {
   /// Over the reachable points (all, interior); the unreachable ones are counted apart and never
   /// averaged in.
   ErrorStats all, inner;
-  /// 1 within the footprint radius R of a crease (PlanOptions::crease_angle_deg).
-  std::vector<std::uint8_t> near_crease;
   /// Over the reachable points farther than R from every crease: faces judged apart from edges.
   ErrorStats away_from_creases;
   Index unreachable = 0;
