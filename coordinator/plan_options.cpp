@@ -61,8 +61,15 @@ void add_model_options(CLI::App& app, PlanArguments& a) {
       ->capture_default_str();
   app.add_flag("--no-crease-guns{false}", p.crease_guns,
                "no extra guns along convex creases (by default one per gun spacing, aimed along the bisector)");
+  app.add_flag("--no-crease-strips{false}", p.crease_strips,
+               "no virtual strip beyond convex creases (by default each face continues past its edge, with guns, "
+               "as at a boundary)");
   app.add_flag("--crease-directions", p.crease_directions,
                "stop the gun direction smoothing at convex creases (default: smooth across, as the paper)");
+  app.add_option("--neighbour-angle", p.neighbour_angle_deg,
+                 "smoothness neighbours only among guns whose directions differ by less than this (degrees); "
+                 "180: any, as the paper")
+      ->capture_default_str();
   app.add_option("--clearance", p.clearance_mm,
                  "free radius around every gun position (mm): guns inside the part, behind walls or closer "
                  "than this are dropped or kept nearer")

@@ -67,6 +67,7 @@ d::JobDescription to_dds(const JobDescription& m) {
   t.efficiency_zeta(s.efficiency_zeta);
   t.cd(s.cd);
   t.ct(s.ct);
+  t.neighbour_angle_deg(s.neighbour_angle_deg);
   t.solver(s.solver);
   t.max_iterations(s.max_iterations);
   t.relative_decrease(s.relative_decrease);
@@ -197,6 +198,7 @@ bool from_dds(const d::JobDescription& in, JobDescription* out, std::string* why
   s.efficiency_zeta = t.efficiency_zeta();
   s.cd = t.cd();
   s.ct = t.ct();
+  s.neighbour_angle_deg = t.neighbour_angle_deg();
   s.solver = t.solver();
   s.max_iterations = t.max_iterations();
   s.relative_decrease = t.relative_decrease();

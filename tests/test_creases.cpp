@@ -1,6 +1,8 @@
 // Sharp features: which edges are creases, and how the corner groups split the smoothing.
 #include <gtest/gtest.h>
 
+#include <numbers>
+
 #include "sprayplan/creases.h"
 #include "sprayplan/guns.h"
 #include "test_meshes.h"
@@ -96,6 +98,36 @@ TEST(Creases, EdgeGunsStandOnConvexEdgesAimedAlongTheBisector) {
   GunLevel none;
   none.spacing_mm = 4.7;
   EXPECT_EQ(add_crease_guns(inside, build_topology(inside), 40, none), 0);
+}
+
+TEST(Creases, EveryConvexEdgeGetsAStripOnBothFacesInTheirOwnPlanes) {
+  const Mesh m = test::welded(test::box({0, 0, 0}, {60, 60, 60}, 5));
+  const MeshTopology t = build_topology(m);
+  constexpr double w = 10;
+  EXPECT_DOUBLE_EQ(build_gun_surface(m, t, w, 5, 40, false).strip_area_mm2(), 0);  // closed: no boundary
+  const GunSurface s = build_gun_surface(m, t, w, 5, 40, true);
+  EXPECT_EQ(s.workpiece_faces, m.num_faces());
+  // Twelve edges, two sides each, 60 mm × w; the corners are turned within the strips, adding
+  // less than a quarter disc per face corner (8 corners × 3 faces).
+  EXPECT_GT(s.strip_area_mm2(), 24 * 60 * w);
+  EXPECT_LT(s.strip_area_mm2(), 24 * 60 * w + 24 * std::numbers::pi / 4 * w * w);
+  const Points fn = face_normals(s.mesh), source_fn = face_normals(m);
+  for (Index f = s.workpiece_faces; f < s.mesh.num_faces(); ++f) {
+    const Index from = s.source_face[static_cast<size_t>(f)];
+    // In its face's plane, facing the same way, and outside the cube (in the air).
+    EXPECT_GT(fn.row(f).dot(source_fn.row(from)), 1 - 1e-9) << f;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d p = s.mesh.corner(f, k);
+      EXPECT_NEAR((p - m.corner(from, 0)).dot(source_fn.row(from).transpose()), 0, 1e-9);
+      EXPECT_FALSE((p.array() > 1e-9).all() && (p.array() < 60 - 1e-9).all()) << p.transpose();
+      // Strip guns aim straight at their own face.
+      EXPECT_GT(s.corner_directions.row(3 * f + k).dot(source_fn.row(from)), 1 - 1e-12);
+    }
+  }
+  // Inside out, every edge is concave: nothing to continue past.
+  Mesh inside = m;
+  flip_orientation(inside);
+  EXPECT_DOUBLE_EQ(build_gun_surface(inside, build_topology(inside), w, 5, 40, true).strip_area_mm2(), 0);
 }
 
 }  // namespace

@@ -104,6 +104,7 @@ JobDescription make_job(const std::string& id) {
   s.efficiency_zeta.back() = 0;
   s.cd = 4;
   s.ct = 6;
+  s.neighbour_angle_deg = 33;
   s.solver = "descent";
   s.max_iterations = 123;
   s.relative_decrease = 1e-4;
@@ -207,6 +208,7 @@ void expect_same(const JobDescription& a, const JobDescription& b) {
   EXPECT_EQ(s.efficiency_zeta, t.efficiency_zeta);
   EXPECT_EQ(s.cd, t.cd);
   EXPECT_EQ(s.ct, t.ct);
+  EXPECT_EQ(s.neighbour_angle_deg, t.neighbour_angle_deg);
   EXPECT_EQ(s.solver, t.solver);
   EXPECT_EQ(s.max_iterations, t.max_iterations);
   EXPECT_EQ(s.relative_decrease, t.relative_decrease);

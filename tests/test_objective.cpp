@@ -10,6 +10,7 @@
 #include "sprayplan/sampling.h"
 #include "sprayplan/shapes.h"
 #include "test_meshes.h"
+#include "test_problems.h"
 
 namespace sprayplan {
 namespace {
@@ -186,6 +187,42 @@ TEST(Objective, OptionsValidate) {
   bad.cd = -1;
   EXPECT_FALSE(bad.validate(&why));
   EXPECT_NE(why.find("cd"), std::string::npos);
+}
+
+TEST(Objective, AGunWithNoNeighbourFacingItsWayIsNotPulledTowardsZero) {
+  test::SmallProblem p = test::small_plane(60, 6, 8);
+  const Index n = p.guns.size(), lone = n / 2;
+  ASSERT_GT(n, 20);
+  p.guns.direction.row(lone) << 1, 0, 0;  // faces +x: the plane's guns all face +z
+  ObjectiveOptions alike;
+  alike.neighbour_max_angle_deg = 40;
+  Objective a = test::make_objective(p, alike), any = test::make_objective(p);
+  Eigen::VectorXd d = Eigen::VectorXd::Constant(n, 48.75), t = Eigen::VectorXd::Ones(n), gd, gt;
+  a.hold_means(d, t);
+  any.hold_means(d, t);
+  const Objective::Terms before = a.evaluate(d, t), before_any = any.evaluate(d, t);
+  t[lone] = 4;
+  const Objective::Terms after = a.evaluate(d, t, &gd, &gt), after_any = any.evaluate(d, t);
+  // Its time enters no smoothness term: Z_t and Z_d stay as they were...
+  EXPECT_NEAR(after.zt, before.zt, 1e-15);
+  EXPECT_NEAR(after.zd, before.zd, 1e-15);
+  // ...while under the paper's rule it is tied to its neighbours (1 + 3² / N over t_mean²).
+  EXPECT_GT(after_any.zt, before_any.zt + 8.0 / n);
+  // Its gradient is the data term's alone.
+  Objective plain = [&] {
+    ObjectiveOptions o = alike;
+    o.cd = o.ct = 0;
+    return test::make_objective(p, o);
+  }();
+  plain.hold_means(d, t);
+  Eigen::VectorXd pd, pt;
+  plain.evaluate(d, t, &pd, &pt);
+  EXPECT_NEAR(gt[lone], pt[lone], 1e-12 * std::max(1.0, std::abs(pt[lone])));
+  EXPECT_NEAR(gd[lone], pd[lone], 1e-12 * std::max(1.0, std::abs(pd[lone])));
+  std::string why;
+  alike.neighbour_max_angle_deg = 0;
+  EXPECT_FALSE(alike.validate(&why));
+  EXPECT_NE(why.find("neighbour_max_angle_deg"), std::string::npos);
 }
 
 }  // namespace

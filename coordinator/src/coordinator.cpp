@@ -35,6 +35,7 @@ SolveSettings settings_of(const PlanOptions& o, const DepositionModel& m) {
   s.efficiency_zeta = m.efficiency_zeta();
   s.cd = o.cd;
   s.ct = o.ct;
+  s.neighbour_angle_deg = o.neighbour_angle_deg;
   const HierarchyOptions h = o.hierarchy();
   s.solver = std::string(solver_name(o.solver));
   s.max_iterations = h.solver.max_iterations;
@@ -123,6 +124,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
   ObjectiveOptions oo;
   oo.cd = o.cd;
   oo.ct = o.ct;
+  oo.neighbour_max_angle_deg = o.neighbour_angle_deg;
   const int patch_first = nlev >= 2 ? 1 : 0;
   Eigen::VectorXd bg_d = clamp_to(finest.interval, Eigen::VectorXd::Constant(n, d_mid)), bg_t;
   Eigen::VectorXd start_d, start_t;

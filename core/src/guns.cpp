@@ -42,8 +42,11 @@ Points smoothed_vertex_directions(const Mesh& mesh, const MeshTopology& topo, in
   return n;
 }
 
-GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double width, int smoothing,
-                             double crease_angle_deg) {
+namespace {
+
+Mesh cut_at_convex_creases(const Mesh& mesh, const MeshTopology& topo, double crease_angle_deg);
+
+GunSurface build_on(const Mesh& mesh, const MeshTopology& topo, double width, int smoothing, double crease_angle_deg) {
   GunSurface s;
   s.workpiece_faces = mesh.num_faces();
   s.strip_width_mm = width;
@@ -52,18 +55,8 @@ GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double 
   Index groups = 0;
   const std::vector<Index> group = corner_groups(mesh, topo, crease_angle_deg, &groups);
   s.crease_edges = static_cast<Index>(crease_edges(mesh, topo, crease_angle_deg).size());
-  Points group_dirs;
-  {
-    Mesh split;
-    split.vertices.resize(groups, 3);
-    split.faces.resize(mesh.num_faces(), 3);
-    for (Index f = 0; f < mesh.num_faces(); ++f)
-      for (int k = 0; k < 3; ++k) {
-        split.faces(f, k) = group[3 * f + k];
-        split.vertices.row(group[3 * f + k]) = mesh.vertices.row(mesh.faces(f, k));
-      }
-    group_dirs = smoothed_vertex_directions(split, build_topology(split), smoothing);
-  }
+  const Mesh split = cut_at_convex_creases(mesh, topo, crease_angle_deg);
+  const Points group_dirs = smoothed_vertex_directions(split, build_topology(split), smoothing);
   std::vector<Eigen::Vector3d> corner_dirs;
   corner_dirs.reserve(static_cast<size_t>(mesh.num_faces()) * 3);
   for (Index f = 0; f < mesh.num_faces(); ++f)
@@ -186,6 +179,34 @@ GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double 
   for (size_t f = 0; f < faces.size(); ++f)
     for (int k = 0; k < 3; ++k) s.mesh.faces(static_cast<Index>(f), k) = faces[f][k];
   s.topology = build_topology(s.mesh);
+  return s;
+}
+
+/// The mesh cut open along its convex creases: one vertex per corner group, the same faces.
+Mesh cut_at_convex_creases(const Mesh& mesh, const MeshTopology& topo, double crease_angle_deg) {
+  Index groups = 0;
+  const std::vector<Index> group = corner_groups(mesh, topo, crease_angle_deg, &groups);
+  Mesh cut;
+  cut.vertices.resize(groups, 3);
+  cut.faces.resize(mesh.num_faces(), 3);
+  for (Index f = 0; f < mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      cut.faces(f, k) = group[3 * f + k];
+      cut.vertices.row(group[3 * f + k]) = mesh.vertices.row(mesh.faces(f, k));
+    }
+  return cut;
+}
+
+}  // namespace
+
+GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double width, int smoothing,
+                             double crease_angle_deg, bool strips_at_creases) {
+  if (!strips_at_creases || !(crease_angle_deg < 180)) return build_on(mesh, topo, width, smoothing, crease_angle_deg);
+  // Each face side of a convex crease is then an edge like a sheet's boundary and gets its strip
+  // beyond the crease, in its own plane, in the air outside the part.
+  const Mesh cut = cut_at_convex_creases(mesh, topo, crease_angle_deg);
+  GunSurface s = build_on(cut, build_topology(cut), width, smoothing, 180);
+  s.crease_edges = static_cast<Index>(crease_edges(mesh, topo, crease_angle_deg).size());
   return s;
 }
 

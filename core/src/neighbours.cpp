@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <nanoflann.hpp>
 
 namespace sprayplan {
@@ -19,7 +20,10 @@ struct Cloud {
 };
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3, std::uint32_t>;
 
-Neighbourhood build(const Points& points, const Points& queries, int k, bool exclude_self) {
+// directions (optional): keep only candidates whose direction has a dot product >= min_cos with
+// the query's (points and queries are the same set then).
+Neighbourhood build(const Points& points, const Points& queries, int k, bool exclude_self,
+                    const Points* directions = nullptr, double min_cos = -2) {
   Neighbourhood nb;
   nb.k = k;
   const Index nq = static_cast<Index>(queries.rows());
@@ -30,7 +34,10 @@ Neighbourhood build(const Points& points, const Points& queries, int k, bool exc
   Tree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   tree.buildIndex();
   // A few spare candidates, so that ties at the k-th distance are broken by index.
-  const size_t want = std::min<size_t>(static_cast<size_t>(k) + (exclude_self ? 1 : 0) + 3, static_cast<size_t>(points.rows()));
+  // With a direction filter, more: across a crease the nearest half may all be rejected.
+  const size_t extra = directions ? 3 * static_cast<size_t>(k) + 1 : 0;
+  const size_t want =
+      std::min<size_t>(static_cast<size_t>(k) + (exclude_self ? 1 : 0) + 3 + extra, static_cast<size_t>(points.rows()));
   // Per-point gaps summed in order afterwards: the same gap_mean for any thread count.
   std::vector<double> gaps(static_cast<size_t>(nq), 0.0);
 #pragma omp parallel for schedule(static)
@@ -44,6 +51,7 @@ Neighbourhood build(const Points& points, const Points& queries, int k, bool exc
     for (size_t r = 0; r < found; ++r) {
       const Index i = static_cast<Index>(idx[r]);
       if (exclude_self && i == j) continue;
+      if (directions && directions->row(i).dot(directions->row(j)) < min_cos) continue;
       // Exact distances (nanoflann's are the same, but recomputing keeps ties exact).
       c.emplace_back((points.row(i) - queries.row(j)).squaredNorm(), i);
     }
@@ -64,9 +72,15 @@ Neighbourhood build(const Points& points, const Points& queries, int k, bool exc
     for (size_t q2 = 0; q2 < use; ++q2) nb.weight[row + q2] /= wsum;
     gaps[j] = use ? gap / static_cast<double>(use) : 0.0;
   }
+  // Over the points that have neighbours: an empty row (direction filter) has no gap.
   double gap_sum = 0;
-  for (double g : gaps) gap_sum += g;
-  nb.gap_mean = gap_sum / nq;
+  Index rows = 0;
+  for (Index j = 0; j < nq; ++j)
+    if (nb.index[static_cast<size_t>(j) * k] >= 0) {
+      gap_sum += gaps[static_cast<size_t>(j)];
+      ++rows;
+    }
+  nb.gap_mean = rows ? gap_sum / static_cast<double>(rows) : 0.0;
   return nb;
 }
 
@@ -75,5 +89,10 @@ Neighbourhood build(const Points& points, const Points& queries, int k, bool exc
 Neighbourhood nearest_others(const Points& points, int k) { return build(points, points, k, true); }
 
 Neighbourhood nearest_of(const Points& points, const Points& queries, int k) { return build(points, queries, k, false); }
+
+Neighbourhood nearest_others_alike(const Points& points, const Points& directions, double max_angle_deg, int k) {
+  if (max_angle_deg >= 180) return build(points, points, k, true);
+  return build(points, points, k, true, &directions, std::cos(max_angle_deg * std::numbers::pi / 180));
+}
 
 }  // namespace sprayplan

@@ -9,6 +9,8 @@ bool ObjectiveOptions::validate(std::string* error) const {
   if (!(cd >= 0) || !std::isfinite(cd)) why << "cd must be a finite number >= 0, got " << cd;
   else if (!(ct >= 0) || !std::isfinite(ct)) why << "ct must be a finite number >= 0, got " << ct;
   else if (neighbours < 1 || neighbours > 64) why << "neighbours must lie in [1, 64], got " << neighbours;
+  else if (!(neighbour_max_angle_deg > 0 && neighbour_max_angle_deg <= 180))
+    why << "neighbour_max_angle_deg must lie in (0, 180], got " << neighbour_max_angle_deg;
   if (why.str().empty()) return true;
   if (error) *error = why.str();
   return false;
@@ -28,7 +30,7 @@ Objective::Objective(const DepositionModel& model, const Points& sp, const Point
   background_ = Eigen::VectorXd::Zero(m);
   by_sample_ = transpose(pairs_, m);
   s_mean_ = m > 0 ? target_.mean() : 1.0;
-  nb_ = nearest_others(base_, opt.neighbours);
+  nb_ = nearest_others_alike(base_, dir_, opt.neighbour_max_angle_deg, opt.neighbours);
   const int k = nb_.k;
   c_d0_.assign(static_cast<size_t>(n), 0.0);
   w_dnormal_.assign(nb_.index.size(), 0.0);
@@ -121,6 +123,11 @@ double Objective::smoothness(const Eigen::VectorXd& d, const Eigen::VectorXd& t,
   }
   Eigen::VectorXd ed(n), et(n);
   for (Index j = 0; j < n; ++j) {
+    // A gun with no neighbour (none alike across a crease) has no smoothness term, not a pull to 0.
+    if (nb_.index[static_cast<size_t>(j) * k] < 0) {
+      ed[j] = et[j] = 0;
+      continue;
+    }
     double dint = c_d0_[j], tint = 0;
     for (int q = 0; q < k; ++q) {
       const size_t r = static_cast<size_t>(j) * k + q;
@@ -216,6 +223,7 @@ void Objective::curvature_diagonal(const Eigen::VectorXd& d, const Eigen::Vector
   const int k = nb_.k;
   const double sd = 2.0 * cd_ / (n * d_mean_ * d_mean_), st = 2.0 * ct_ / (n * t_mean_ * t_mean_);
   for (Index j = 0; j < n; ++j) {
+    if (nb_.index[static_cast<size_t>(j) * k] < 0) continue;
     hd[j] += sd;
     ht[j] += st;
     for (int q2 = 0; q2 < k; ++q2) {

@@ -235,6 +235,8 @@ bool PlanOptions::validate(std::string* error) const {
     why << "max_tilt_deg must lie in [0, 80] degrees, got " << max_tilt_deg;
   } else if (!(warn_above_pct >= 0) || !std::isfinite(warn_above_pct)) {
     why << "warn_above_pct must be a finite percentage >= 0, got " << warn_above_pct;
+  } else if (!(neighbour_angle_deg > 0 && neighbour_angle_deg <= 180)) {
+    why << "neighbour_angle_deg must lie in (0, 180] degrees (180: any direction), got " << neighbour_angle_deg;
   } else if (!(crease_angle_deg > 0 && crease_angle_deg <= 180)) {
     why << "crease_angle_deg must lie in (0, 180] degrees (180: no creases), got " << crease_angle_deg;
   } else if (!std::isfinite(extend_boundary_mm) || extend_boundary_mm > 10 * footprint_radius_mm()) {
@@ -277,6 +279,7 @@ HierarchyOptions PlanOptions::hierarchy() const {
   h.distance_max_mm = distance_max_mm;
   h.objective.cd = cd;
   h.objective.ct = ct;
+  h.objective.neighbour_max_angle_deg = neighbour_angle_deg;
   h.solver.kind = solver;
   h.solver.max_iterations = max_iterations >= 0 ? max_iterations : default_max_iterations(solver);
   h.solver.relative_decrease = relative_decrease >= 0 ? relative_decrease : default_relative_decrease(solver);
@@ -345,7 +348,9 @@ PlanSetup prepare_plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progre
   {
     Timer timer{r, "directions"};
     r.strip_width_mm = o.strip_width_mm();
-    surface = build_gun_surface(r.mesh, r.topology, r.strip_width_mm, 5, o.crease_directions ? o.crease_angle_deg : 180);
+    const bool split = o.crease_directions || (o.crease_strips && r.strip_width_mm > 0);
+    surface = build_gun_surface(r.mesh, r.topology, r.strip_width_mm, 5, split ? o.crease_angle_deg : 180,
+                                o.crease_strips);
     r.strip_area_mm2 = surface.strip_area_mm2();
   }
   notice(progress, "gun levels");

@@ -58,6 +58,7 @@ PatchResult solve_patch(const JobContext& ctx, const PatchTask& task, const std:
     h.distance_max_mm = s.distance_max_mm;
     h.objective.cd = s.cd;
     h.objective.ct = s.ct;
+    h.objective.neighbour_max_angle_deg = s.neighbour_angle_deg;
     h.solver.kind = s.solver == "descent" ? SolverKind::kDescent : SolverKind::kLbfgsb;
     h.solver.max_iterations = s.max_iterations;
     h.solver.relative_decrease = s.relative_decrease;

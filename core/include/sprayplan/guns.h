@@ -44,8 +44,12 @@ Points smoothed_vertex_directions(const Mesh& mesh, const MeshTopology& topology
 /// strip_width_mm = 0 gives the workpiece alone. Directions are not smoothed across convex
 /// edges sharper than crease_angle_deg (180: smoothed across everything, the paper's rule), so
 /// a gun near a CAD part's outer edge aims at its own face instead of across the edge.
+/// With strips_at_creases the surface is first cut open along its convex creases, so each face
+/// side of a crease gets a strip beyond it like a boundary (and its own directions); the faces
+/// keep their indices, the vertices do not.
 GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topology, double strip_width_mm,
-                             int smoothing_iterations = 5, double crease_angle_deg = 180);
+                             int smoothing_iterations = 5, double crease_angle_deg = 180,
+                             bool strips_at_creases = false);
 
 struct GunLevel {
   double spacing_mm = 0;

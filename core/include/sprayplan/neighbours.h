@@ -25,6 +25,11 @@ struct Neighbourhood {
 /// The k nearest *other* points of each point (the smoothness neighbourhoods N_j).
 Neighbourhood nearest_others(const Points& points, int k = 6);
 
+/// The same, but a point only takes neighbours whose unit direction is within max_angle_deg of
+/// its own (the smoothness neighbourhoods that stop at creases). A point with no such neighbour
+/// among its nearest 4k + 4 has an empty row (all index −1).
+Neighbourhood nearest_others_alike(const Points& points, const Points& directions, double max_angle_deg, int k = 6);
+
 /// For each query point, the k nearest of `points` (the hierarchy transfer).
 Neighbourhood nearest_of(const Points& points, const Points& queries, int k = 6);
 

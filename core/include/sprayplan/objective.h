@@ -28,6 +28,9 @@ struct ObjectiveOptions {
   double cd = 5;  // c_d: C_d = c_d / gap_mean (1/mm), paper §6
   double ct = 5;  // c_t: C_t = c_t / gap_mean
   int neighbours = 6;
+  /// N_j holds only guns whose direction is within this angle of n_j (degrees): the smoothness
+  /// then stops at creases, where neighbouring guns face different faces. 180: any (the paper).
+  double neighbour_max_angle_deg = 180;
 
   bool validate(std::string* error) const;
 };

@@ -47,11 +47,19 @@ struct PlanOptions {
   /// Extra guns along convex creases, aimed along the bisector of the two faces' normals, one
   /// per gun spacing of each level (guns.h add_crease_guns).
   bool crease_guns = true;
+  /// A virtual strip beyond every convex crease, on both faces' sides, as at a sheet's boundary
+  /// (guns.h build_gun_surface): a CAD face's edge then gets whole footprints. Implies that the
+  /// directions are not smoothed across convex creases. Needs the boundary strip (its width).
+  bool crease_strips = true;
   /// A warning when the interior maximum error (reachable samples) exceeds this, percent.
   double warn_above_pct = 10;
   DepositionOptions deposition;
   double cd = 5;
   double ct = 5;
+  /// Smoothness neighbours only among guns whose directions differ by less than this (degrees),
+  /// so Z_d and Z_t do not tie a face's guns to the other face's across a crease. 180: the
+  /// paper's k nearest, whatever their direction.
+  double neighbour_angle_deg = 40;
   SolverKind solver = SolverKind::kLbfgsb;
   int max_iterations = -1;            // per solve; < 0: the solver's default (descent 500, lbfgsb 200)
   /// Stop when Z fell by less than this, relative, over 10 iterations; < 0: the solver's

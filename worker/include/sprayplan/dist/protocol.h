@@ -15,7 +15,7 @@
 
 namespace sprayplan::dist {
 
-inline constexpr std::uint32_t kProtocolVersion = 2;  // 2: per-gun distance intervals
+inline constexpr std::uint32_t kProtocolVersion = 3;  // 2: per-gun distance intervals; 3: neighbour angle
 
 /// How a worker solves a patch: everything of the plan options a patch needs, with the
 /// deposition tables themselves (a worker on another PC cannot read the coordinator's CSV files).
@@ -25,6 +25,7 @@ struct SolveSettings {
   std::vector<double> profile_h_per_sr;  // H at evenly spaced θ over [0, γ]
   std::vector<double> efficiency_zeta;   // ζ at 0°, 1°, …, 90°
   double cd = 5, ct = 5;
+  double neighbour_angle_deg = 180;  // smoothness neighbours face within this angle (180: any)
   std::string solver = "lbfgsb";         // "lbfgsb" or "descent"
   std::int32_t max_iterations = 200;
   double relative_decrease = 1e-5;
