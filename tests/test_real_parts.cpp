@@ -92,6 +92,29 @@ TEST(RealParts, AnInsideOutCubeIsCoatedOnTheOutsideWithEveryGunInFreeSpace) {
   }
 }
 
+TEST(RealParts, AClosedBoxIsCoatedAtItsEdgesAsOnItsFaces) {
+  // Each face continues past its edges in a strip of guns, and the smoothness stops at the
+  // edges: without both, the edges of a box are where its errors are.
+  const std::string dir = test::scratch_dir("RealPartsClosedBox");
+  write_obj(dir + "/box.obj", test::welded(test::box({0, 0, 0}, {120, 120, 120}, 8)));
+  const test::CliRun r = run_cli(std::string("plan ") + dir + "/box.obj -o " + dir + "/o" + kFast, dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json rep = nlohmann::json::parse(test::slurp(dir + "/o/report.json"));
+  EXPECT_EQ(rep["parameters"]["crease_strips"], true);
+  EXPECT_EQ(rep["parameters"]["neighbour_angle_deg"], 40.0);
+  EXPECT_GT(rep["counts"]["guns_on_strip"].get<int>(), 300);  // 12 edges × 2 sides × 120 mm, R wide
+  EXPECT_LT(rep["stats"]["all"]["mean_abs_rel_error"].get<double>(), 0.007);
+  EXPECT_LT(rep["stats"]["all"]["max_abs_rel_error"].get<double>(), 0.05);
+  const test::CliRun old = run_cli(std::string("plan ") + dir + "/box.obj -o " + dir + "/old" + kFast +
+                                       "--no-crease-strips --neighbour-angle 180",
+                                   dir);
+  ASSERT_EQ(old.status, 0) << old.err;
+  const nlohmann::json before = nlohmann::json::parse(test::slurp(dir + "/old/report.json"));
+  EXPECT_EQ(before["counts"]["guns_on_strip"], 0);
+  EXPECT_GT(before["stats"]["all"]["max_abs_rel_error"].get<double>(), 0.10);
+  EXPECT_GT(before["stats"]["all"]["mean_abs_rel_error"].get<double>(), 0.01);
+}
+
 TEST(RealParts, APoorCoverWarnsOnStderrAndInTheReport) {
   const std::string dir = test::scratch_dir("RealPartsWarnings");
   // A plate under a lip, no tilting: the lip's shadow is unreachable and guns are dropped.
