@@ -303,6 +303,7 @@ struct Gun {
 
 struct Model {
   double gamma_deg, flow, tol;
+  double min_reach = 0;  // f (1/mm²) a gun must give a point, somewhere in its interval, to reach it
   std::vector<double> theta_deg, h_per_sr, impact_deg, zeta;
 };
 
@@ -311,24 +312,34 @@ struct Point {
   bool reachable = false;
 };
 
-// The thickness at p (normal m) from every gun, and whether some gun reaches p at all.
+// f (1/mm²) of a gun at g with axis a on p (normal m): the cone, the facing, no occlusion.
+double influence(const Vector3d& p, const Vector3d& m, const Vector3d& g, const Vector3d& a, const Model& model) {
+  const Vector3d r = p - g;
+  const double rho = r.norm();
+  if (!(rho > 0)) return 0;
+  const double cos_theta = r.dot(a) / rho, cos_imp = -r.dot(m) / rho;
+  const double theta = std::acos(std::clamp(cos_theta, -1.0, 1.0)) * kDeg;
+  if (theta > model.gamma_deg || cos_imp <= 0) return 0;
+  const double imp = std::acos(std::min(1.0, cos_imp)) * kDeg;
+  return cos_imp * lookup(model.theta_deg, model.h_per_sr, theta) * lookup(model.impact_deg, model.zeta, imp) / (rho * rho);
+}
+
+// The thickness at p (normal m) from every gun, and whether some gun reaches p: from where it
+// stands, or from one of five evenly spaced distances over its interval, at f >= min_reach
+// (any f > 0 when min_reach is 0), with the line from where it stands clear.
 Point deposit(const Vector3d& p, const Vector3d& m, const std::vector<Gun>& guns, const Model& model, const Grid& grid,
               std::vector<int>& stamp, int& epoch) {
   Point out;
   const double tan_gamma = std::tan(model.gamma_deg / kDeg), cos_gamma = std::cos(model.gamma_deg / kDeg);
   for (const Gun& g : guns) {
     const Vector3d r = p - g.pos;
-    const double rho = r.norm();
-    const double cos_theta = -r.dot(g.dir) / rho;
+    const double cos_theta = -r.dot(g.dir) / r.norm();
     if (cos_theta < cos_gamma - 1e-9) continue;  // clearly outside; the exact test follows
-    const double theta = std::acos(std::clamp(cos_theta, -1.0, 1.0)) * kDeg;
-    const double cos_imp = -r.dot(m) / rho;
-    if (theta > model.gamma_deg || cos_imp <= 0) continue;
+    const double f = influence(p, m, g.pos, -g.dir, model);
+    if (!(f > 0)) continue;
     if (grid.blocked(g.pos, p, model.tol, stamp, epoch)) continue;
-    const double imp = std::acos(std::min(1.0, cos_imp)) * kDeg;
-    out.thickness += model.flow * g.time_s * cos_imp * lookup(model.theta_deg, model.h_per_sr, theta) *
-                     lookup(model.impact_deg, model.zeta, imp) / (rho * rho);
-    out.reachable = true;
+    out.thickness += model.flow * g.time_s * f;
+    if (f >= model.min_reach) out.reachable = true;
   }
   if (out.reachable) return out;
   // No gun reaches p where it stands: might one within its distance interval? The cone holds p
@@ -343,6 +354,14 @@ Point deposit(const Vector3d& p, const Vector3d& m, const std::vector<Gun>& guns
     else if (nm < 0) hi = std::min(hi, qm / nm);
     else if (qm >= 0) continue;
     if (lo > hi) continue;
+    if (model.min_reach > 0) {
+      bool enough = false;
+      for (int k = 0; k < 5 && !enough; ++k) {
+        const double d = g.lo_mm + (g.hi_mm - g.lo_mm) * k / 4;
+        enough = influence(p, m, g.base + d * g.dir, -g.dir, model) >= model.min_reach;
+      }
+      if (!enough) continue;
+    }
     if (grid.blocked(g.pos, p, model.tol, stamp, epoch)) continue;
     out.reachable = true;
     break;
@@ -464,6 +483,9 @@ int run(int argc, char** argv) {
   model.impact_deg = dep.at("efficiency").at("impact_deg").get<std::vector<double>>();
   model.zeta = dep.at("efficiency").at("zeta").get<std::vector<double>>();
   const double d_min = par.at("distance_min_mm"), d_max = par.at("distance_max_mm");
+  // The reach rule of report.json: a share of f straight below a gun at mid distance.
+  model.min_reach = par.value("min_reach_pct", 0.0) / 100 *
+                    influence(Vector3d::Zero(), Vector3d::UnitZ(), Vector3d(0, 0, 0.5 * (d_min + d_max)), -Vector3d::UnitZ(), model);
   const double footprint = 0.5 * (d_min + d_max) * std::tan(model.gamma_deg / kDeg);
   const bool has_clearance = par.contains("clearance_mm") && par["clearance_mm"].is_number();
   const double clearance = has_clearance ? par["clearance_mm"].get<double>() : 0.0;

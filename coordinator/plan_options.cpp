@@ -66,6 +66,10 @@ void add_model_options(CLI::App& app, PlanArguments& a) {
                "as at a boundary)");
   app.add_flag("--crease-directions", p.crease_directions,
                "stop the gun direction smoothing at convex creases (default: smooth across, as the paper)");
+  app.add_option("--min-reach", p.min_reach_pct,
+                 "a point is reachable when some admissible gun can coat it at this percentage of the rate "
+                 "straight below a gun at mid distance (percent); 0: any deposit")
+      ->capture_default_str();
   app.add_option("--neighbour-angle", p.neighbour_angle_deg,
                  "smoothness neighbours only among guns whose directions differ by less than this (degrees); "
                  "180: any, as the paper")

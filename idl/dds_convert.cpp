@@ -68,6 +68,7 @@ d::JobDescription to_dds(const JobDescription& m) {
   t.cd(s.cd);
   t.ct(s.ct);
   t.neighbour_angle_deg(s.neighbour_angle_deg);
+  t.reach_min_fraction(s.reach_min_fraction);
   t.solver(s.solver);
   t.max_iterations(s.max_iterations);
   t.relative_decrease(s.relative_decrease);
@@ -199,6 +200,7 @@ bool from_dds(const d::JobDescription& in, JobDescription* out, std::string* why
   s.cd = t.cd();
   s.ct = t.ct();
   s.neighbour_angle_deg = t.neighbour_angle_deg();
+  s.reach_min_fraction = t.reach_min_fraction();
   s.solver = t.solver();
   s.max_iterations = t.max_iterations();
   s.relative_decrease = t.relative_decrease();

@@ -105,6 +105,7 @@ JobDescription make_job(const std::string& id) {
   s.cd = 4;
   s.ct = 6;
   s.neighbour_angle_deg = 33;
+  s.reach_min_fraction = 0.25;
   s.solver = "descent";
   s.max_iterations = 123;
   s.relative_decrease = 1e-4;
@@ -209,6 +210,7 @@ void expect_same(const JobDescription& a, const JobDescription& b) {
   EXPECT_EQ(s.cd, t.cd);
   EXPECT_EQ(s.ct, t.ct);
   EXPECT_EQ(s.neighbour_angle_deg, t.neighbour_angle_deg);
+  EXPECT_EQ(s.reach_min_fraction, t.reach_min_fraction);
   EXPECT_EQ(s.solver, t.solver);
   EXPECT_EQ(s.max_iterations, t.max_iterations);
   EXPECT_EQ(s.relative_decrease, t.relative_decrease);

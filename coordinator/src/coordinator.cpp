@@ -37,6 +37,7 @@ SolveSettings settings_of(const PlanOptions& o, const DepositionModel& m) {
   s.ct = o.ct;
   s.neighbour_angle_deg = o.neighbour_angle_deg;
   const HierarchyOptions h = o.hierarchy();
+  s.reach_min_fraction = h.reach_min_fraction;
   s.solver = std::string(solver_name(o.solver));
   s.max_iterations = h.solver.max_iterations;
   s.relative_decrease = h.solver.relative_decrease;

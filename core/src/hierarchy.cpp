@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "sprayplan/neighbours.h"
+#include "sprayplan/reach.h"
 #include "sprayplan/statistics.h"
 
 namespace sprayplan {
@@ -48,6 +49,8 @@ bool HierarchyOptions::validate(std::string* error) const {
     why << "solver." << inner;
   else if (wls_rounds < 0 || wls_rounds > 20)
     why << "wls_rounds must lie in [0, 20], got " << wls_rounds;
+  else if (!(reach_min_fraction >= 0 && reach_min_fraction < 1))
+    why << "reach_min_fraction must lie in [0, 1), got " << reach_min_fraction;
   else if (!(wls_weight_min > 0 && wls_weight_min <= 1 && wls_weight_max >= 1))
     why << "wls weight clamp must satisfy 0 < min <= 1 <= max, got [" << wls_weight_min << ", " << wls_weight_max << "]";
   else if (correction_iterations < 0)
@@ -61,7 +64,9 @@ WlsOutcome weighted_rounds(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& 
                            Eigen::VectorXd w, const SolverSummary& first, int rounds, const HierarchyOptions& opt,
                            const Bounds& bounds, const std::function<bool(int, const IterationRecord&)>& report) {
   const Eigen::VectorXd& S = obj.target();
-  const std::vector<std::uint8_t> reach = reached(obj.pairs(), obj.num_samples());
+  // The samples the caller weighs (its reach rule) that some pair reaches.
+  std::vector<std::uint8_t> reach = reached(obj.pairs(), obj.num_samples());
+  for (size_t i = 0; i < reach.size(); ++i) reach[i] = reach[i] && w[static_cast<Index>(i)] > 0;
   std::vector<std::uint8_t> inner = interior;
   for (size_t i = 0; i < inner.size(); ++i) inner[i] = inner[i] && reach[i];
   if (std::find(inner.begin(), inner.end(), 1) == inner.end()) inner = reach;
@@ -171,7 +176,10 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     rep.pairs = pairs.size();
     Objective obj(model, samples.position, samples.normal, S, level.base, level.direction, pairs, opt.objective);
     if (samples.background_mm) obj.set_background(*samples.background_mm);
-    const std::vector<std::uint8_t> reach = reached(pairs, static_cast<Index>(S.size()));
+    const std::vector<std::uint8_t> reach =
+        reachable_samples(model, samples.position, samples.normal, level.base, level.direction, bounds.d_lo, bounds.d_hi,
+                          bounds.d_min, bounds.d_max, pairs,
+                          opt.reach_min_fraction * nominal_influence(model, d_mid));
     rep.unreached_samples = static_cast<Index>(std::count(reach.begin(), reach.end(), 0));
     // Unreachable samples add a constant to Z_e that no gun can lower; left in, it would only
     // blunt the relative stopping test. They weigh nothing.

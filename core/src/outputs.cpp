@@ -72,6 +72,7 @@ json parameters_json(const PlanOptions& o) {
           {"crease_guns", o.crease_guns},
           {"crease_strips", o.crease_strips},
           {"warn_above_pct", o.warn_above_pct},
+          {"min_reach_pct", o.min_reach_pct},
           {"opening_angle_deg", o.deposition.opening_angle_deg},
           {"flow_rate_mm3_per_s", o.deposition.flow_rate_mm3_per_s},
           {"profile_samples", o.deposition.profile_samples},
@@ -305,7 +306,10 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                         "limit; guns at their final distances; the boundary strip occludes nothing; a point is "
                         "reachable when, for some gun j, it lies inside the cone with apex b_j + distance_hi_mm*n_j "
                         "(the union of the cones over the interval), faces the gun at distance_lo_mm or "
-                        "distance_hi_mm, and the segment from the gun's final position to it is clear"}};
+                        "distance_hi_mm, the segment from the gun's final position to it is clear, and f_ij at one of "
+                        "five evenly spaced distances over [distance_lo_mm, distance_hi_mm] or at distance_mm is at "
+                        "least parameters.min_reach_pct percent of H(0)*zeta(0)/d_mid^2 (d_mid: the middle of "
+                        "[distance_min_mm, distance_max_mm]); min_reach_pct 0: any such pair"}};
   json stats = {{"all", stats_json(r.samples.all)}, {"interior", stats_json(r.samples.inner)},
                 {"interior_definition_mm", r.options.footprint_radius_mm()}};
   if (r.dense.points.size() > 0)
@@ -318,8 +322,8 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                                 {"crease_edges", r.creases.size()}};
   if (r.dense.points.size() > 0) stats["dense"]["away_from_creases"] = stats_json(r.dense.away_from_creases);
   stats["statistics_over"] =
-      "reachable points only: a point that no gun reaches from anywhere in its admissible interval is counted in "
-      "'reachability' and never averaged in";
+      "reachable points only: a point that no gun can coat at min_reach_pct of the nominal rate from anywhere in "
+      "its admissible interval is counted in 'reachability' and never averaged in";
   rep["stats"] = stats;
   auto reach_json = [&](const EvaluatedPoints& e) {
     return json{{"points", e.points.size()},

@@ -11,6 +11,7 @@
 #include "sprayplan/creases.h"
 #include "sprayplan/error.h"
 #include "sprayplan/random.h"
+#include "sprayplan/reach.h"
 #include "sprayplan/surface_query.h"
 #include "sprayplan/visibility_egl.h"
 
@@ -72,8 +73,11 @@ void evaluate_points(PlanResult& r, EvaluatedPoints& e, OcclusionBackend& backen
   e.thickness_mm = simulate_thickness(*r.model, e.points.position, e.points.normal, r.guns, pairs);
   e.rel_error = relative_errors(e.thickness_mm, e.target_mm);
   const Index m = e.points.size();
-  e.reachable.assign(static_cast<size_t>(m), 0);
-  for (Index i : pairs.samples) e.reachable[static_cast<size_t>(i)] = 1;
+  const PlanOptions& o = r.options;
+  const double d_mid = 0.5 * (o.distance_min_mm + o.distance_max_mm);
+  e.reachable = reachable_samples(*r.model, e.points.position, e.points.normal, r.guns.base, r.guns.direction,
+                                  r.guns.interval.lo_mm, r.guns.interval.hi_mm, o.distance_min_mm, o.distance_max_mm,
+                                  pairs, o.min_reach_pct / 100 * nominal_influence(*r.model, d_mid), &r.guns.distance_mm);
   e.unreachable = static_cast<Index>(std::count(e.reachable.begin(), e.reachable.end(), 0));
   std::vector<std::uint8_t> inner(static_cast<size_t>(m));
   for (Index i = 0; i < m; ++i) inner[i] = e.interior[i] && e.reachable[i];
@@ -100,7 +104,10 @@ void add_quality_warnings(PlanResult& r) {
     if (e.unreachable_share() > 0.01)
       r.warnings.push_back(percent(e.unreachable_share()) + " of the surface (" + std::to_string(e.unreachable) + " " +
                            set + ", about " + std::to_string(static_cast<long>(e.unreachable_share() * r.surface_area_mm2)) +
-                           " mm²) is unreachable: no admissible gun sprays it (samples.csv column 'reachable')");
+                           " mm²) is unreachable: no admissible gun " +
+                           (o.min_reach_pct > 0 ? "coats it at " + percent(o.min_reach_pct / 100) + " of its nominal rate"
+                                                : std::string("sprays it")) +
+                           " (samples.csv column 'reachable')");
   };
   unreachable(r.samples, "samples");
   if (r.dense.points.size() > 0 && r.samples.unreachable_share() <= 0.01) unreachable(r.dense, "dense points");
@@ -235,6 +242,8 @@ bool PlanOptions::validate(std::string* error) const {
     why << "max_tilt_deg must lie in [0, 80] degrees, got " << max_tilt_deg;
   } else if (!(warn_above_pct >= 0) || !std::isfinite(warn_above_pct)) {
     why << "warn_above_pct must be a finite percentage >= 0, got " << warn_above_pct;
+  } else if (!(min_reach_pct >= 0 && min_reach_pct < 100)) {
+    why << "min_reach_pct must lie in [0, 100) percent, got " << min_reach_pct;
   } else if (!(neighbour_angle_deg > 0 && neighbour_angle_deg <= 180)) {
     why << "neighbour_angle_deg must lie in (0, 180] degrees (180: any direction), got " << neighbour_angle_deg;
   } else if (!(crease_angle_deg > 0 && crease_angle_deg <= 180)) {
@@ -280,6 +289,7 @@ HierarchyOptions PlanOptions::hierarchy() const {
   h.objective.cd = cd;
   h.objective.ct = ct;
   h.objective.neighbour_max_angle_deg = neighbour_angle_deg;
+  h.reach_min_fraction = min_reach_pct / 100;
   h.solver.kind = solver;
   h.solver.max_iterations = max_iterations >= 0 ? max_iterations : default_max_iterations(solver);
   h.solver.relative_decrease = relative_decrease >= 0 ? relative_decrease : default_relative_decrease(solver);

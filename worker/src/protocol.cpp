@@ -71,6 +71,8 @@ bool validate(const JobDescription& m, std::string* why) {
   if (!(s.cd >= 0 && s.ct >= 0 && std::isfinite(s.cd) && std::isfinite(s.ct))) return fail(why, "job " + m.job_id + ": bad cd/ct");
   if (!(s.neighbour_angle_deg > 0 && s.neighbour_angle_deg <= 180))
     return fail(why, "job " + m.job_id + ": bad neighbour angle");
+  if (!(s.reach_min_fraction >= 0 && s.reach_min_fraction < 1))
+    return fail(why, "job " + m.job_id + ": bad reach fraction");
   if (s.solver != "lbfgsb" && s.solver != "descent") return fail(why, "job " + m.job_id + ": unknown solver '" + s.solver + "'");
   if (s.visibility != "embree" && s.visibility != "egl") return fail(why, "job " + m.job_id + ": unknown visibility '" + s.visibility + "'");
   if (s.max_iterations < 0 || s.wls_rounds < 0 || s.wls_max_iterations < 0 || s.correction_iterations < 0 ||

@@ -59,6 +59,7 @@ PatchResult solve_patch(const JobContext& ctx, const PatchTask& task, const std:
     h.objective.cd = s.cd;
     h.objective.ct = s.ct;
     h.objective.neighbour_max_angle_deg = s.neighbour_angle_deg;
+    h.reach_min_fraction = s.reach_min_fraction;
     h.solver.kind = s.solver == "descent" ? SolverKind::kDescent : SolverKind::kLbfgsb;
     h.solver.max_iterations = s.max_iterations;
     h.solver.relative_decrease = s.relative_decrease;

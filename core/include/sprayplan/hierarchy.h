@@ -34,6 +34,9 @@ struct HierarchyOptions {
   double wls_weight_min = 0.1;    // clamp, × the mean weight
   double wls_weight_max = 10;
   int correction_iterations = 20; // per-gun time correction after a transfer
+  /// A sample counts (weighs in Z, the WLS rounds and their maximum) when some gun can coat it
+  /// at this fraction of nominal_influence at mid distance (reach.h); 0: any pair.
+  double reach_min_fraction = 0;
 
   bool validate(std::string* error) const;
 };

@@ -51,6 +51,9 @@ struct PlanOptions {
   /// (guns.h build_gun_surface): a CAD face's edge then gets whole footprints. Implies that the
   /// directions are not smoothed across convex creases. Needs the boundary strip (its width).
   bool crease_strips = true;
+  /// A point is reachable when some admissible gun can coat it at this percentage of the rate a
+  /// gun gives the surface straight below it at mid distance (reach.h); 0: any deposit.
+  double min_reach_pct = 0;
   /// A warning when the interior maximum error (reachable samples) exceeds this, percent.
   double warn_above_pct = 10;
   DepositionOptions deposition;
@@ -97,7 +100,8 @@ struct EvaluatedPoints {
   Eigen::VectorXd target_mm, thickness_mm, rel_error, boundary_distance_mm;
   std::vector<std::uint8_t> interior;
   /// 1 where some gun, somewhere in its admissible interval, has the point in its cone, facing
-  /// it, with the segment from the gun's final position clear (SPEC §2).
+  /// it, with the segment from the gun's final position clear (SPEC §2), and coats it there at
+  /// least at options.min_reach_pct of the nominal rate (reach.h).
   std::vector<std::uint8_t> reachable;
   /// Over the reachable points (all, interior); the unreachable ones are counted apart and never
   /// averaged in.

@@ -26,6 +26,7 @@ struct SolveSettings {
   std::vector<double> efficiency_zeta;   // ζ at 0°, 1°, …, 90°
   double cd = 5, ct = 5;
   double neighbour_angle_deg = 180;  // smoothness neighbours face within this angle (180: any)
+  double reach_min_fraction = 0;     // of the nominal rate, for a sample to count (reach.h)
   std::string solver = "lbfgsb";         // "lbfgsb" or "descent"
   std::int32_t max_iterations = 200;
   double relative_decrease = 1e-5;
