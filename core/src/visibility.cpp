@@ -1,4 +1,6 @@
 #include "sprayplan/visibility.h"
+
+#include "sprayplan/segment_triangle.h"
 #include "sprayplan/stopwatch.h"
 
 #include <algorithm>
@@ -204,25 +206,6 @@ PairSet brute_force_candidates(const Points& sp, const Points& sn, const Points&
 
 namespace {
 
-/// Möller–Trumbore in double precision; returns the hit distance along the unit direction or
-/// +inf.
-double ray_triangle(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& v0,
-                    const Eigen::Vector3d& v1, const Eigen::Vector3d& v2) {
-  const Eigen::Vector3d e1 = v1 - v0, e2 = v2 - v0;
-  const Eigen::Vector3d p = d.cross(e2);
-  const double det = e1.dot(p);
-  if (std::abs(det) < 1e-300) return std::numeric_limits<double>::infinity();
-  const double inv = 1 / det;
-  const Eigen::Vector3d t = o - v0;
-  const double u = t.dot(p) * inv;
-  if (u < 0 || u > 1) return std::numeric_limits<double>::infinity();
-  const Eigen::Vector3d q = t.cross(e1);
-  const double v = d.dot(q) * inv;
-  if (v < 0 || u + v > 1) return std::numeric_limits<double>::infinity();
-  const double dist = e2.dot(q) * inv;
-  return dist > 0 ? dist : std::numeric_limits<double>::infinity();
-}
-
 class BruteForceBackend final : public OcclusionBackend {
  public:
   explicit BruteForceBackend(const Mesh& mesh) : mesh_(mesh) {}
@@ -239,7 +222,7 @@ class BruteForceBackend final : public OcclusionBackend {
         const double len = (s - o).norm();
         const Eigen::Vector3d d = (s - o) / len;
         for (Index f = 0; f < mesh_.num_faces(); ++f) {
-          if (ray_triangle(o, d, mesh_.corner(f, 0), mesh_.corner(f, 1), mesh_.corner(f, 2)) < len - tol) {
+          if (ray_triangle_distance(o, d, mesh_.corner(f, 0), mesh_.corner(f, 1), mesh_.corner(f, 2)) < len - tol) {
             visible[p] = 0;
             break;
           }

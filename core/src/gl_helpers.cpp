@@ -1,0 +1,94 @@
+#include "gl_helpers.h"
+
+#include <vector>
+
+#include "sprayplan/error.h"
+
+namespace sprayplan::egl {
+
+namespace {
+
+/// Compiles `header` (the #version line and whatever must follow it), then `sources` in order.
+GLuint compile(GLenum type, const std::string& header, std::initializer_list<const char*> sources, const char* what) {
+  const GLuint s = glCreateShader(type);
+  std::vector<const char*> parts{header.c_str()};
+  parts.insert(parts.end(), sources.begin(), sources.end());
+  glShaderSource(s, static_cast<GLsizei>(parts.size()), parts.data(), nullptr);
+  glCompileShader(s);
+  GLint ok = 0;
+  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[512] = {};
+    glGetShaderInfoLog(s, sizeof log - 1, nullptr, log);
+    glDeleteShader(s);
+    std::string line(log);
+    line = line.substr(0, line.find('\n'));
+    throw environment_error(std::string("EGL visibility: the driver rejected the ") + what + " shader: " + line);
+  }
+  return s;
+}
+
+}  // namespace
+
+GLuint link(const std::string& header, std::initializer_list<const char*> vs, std::initializer_list<const char*> fs,
+            const char* what) {
+  const GLuint v = compile(GL_VERTEX_SHADER, header, vs, what);
+  GLuint f;
+  try {
+    f = compile(GL_FRAGMENT_SHADER, header, fs, what);
+  } catch (...) {
+    glDeleteShader(v);
+    throw;
+  }
+  const GLuint p = glCreateProgram();
+  glAttachShader(p, v);
+  glAttachShader(p, f);
+  glLinkProgram(p);
+  glDeleteShader(v);  // flagged; freed with the program
+  glDeleteShader(f);
+  GLint ok = 0;
+  glGetProgramiv(p, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[512] = {};
+    glGetProgramInfoLog(p, sizeof log - 1, nullptr, log);
+    glDeleteProgram(p);
+    std::string line(log);
+    line = line.substr(0, line.find('\n'));
+    throw environment_error(std::string("EGL visibility: the driver cannot link the ") + what + " program: " + line);
+  }
+  return p;
+}
+
+namespace {
+
+std::string gl_error_name(GLenum e) {
+  switch (e) {
+    case GL_INVALID_ENUM: return "GL_INVALID_ENUM";
+    case GL_INVALID_VALUE: return "GL_INVALID_VALUE";
+    case GL_INVALID_OPERATION: return "GL_INVALID_OPERATION";
+    case GL_INVALID_FRAMEBUFFER_OPERATION: return "GL_INVALID_FRAMEBUFFER_OPERATION";
+    case GL_OUT_OF_MEMORY: return "GL_OUT_OF_MEMORY";
+    default: return "GL error " + std::to_string(e);
+  }
+}
+
+}  // namespace
+
+void check_gl(const char* where) {
+  const GLenum e = glGetError();
+  if (e == GL_NO_ERROR) return;
+  while (glGetError() != GL_NO_ERROR) {
+  }
+  throw environment_error(std::string("EGL visibility: ") + gl_error_name(e) + " " + where);
+}
+
+bool has_gl_extension(const char* name) {
+  GLint n = 0;
+  glGetIntegerv(GL_NUM_EXTENSIONS, &n);
+  for (GLint i = 0; i < n; ++i)
+    if (const auto* e = reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(i))); e && std::string_view(e) == name)
+      return true;
+  return false;
+}
+
+}  // namespace sprayplan::egl

@@ -1,0 +1,105 @@
+#pragma once
+// The workpiece's triangles in a uniform grid, for the EGL backend (internal to core/): which
+// triangles can hide something inside a gun's view (llvmpipe transforms and bins every submitted
+// triangle on the submitting thread, so this culling is most of the backend's speed), and the
+// exact segment test against the triangles near a segment.
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "sprayplan/mesh.h"
+#include "sprayplan/segment_triangle.h"
+
+namespace sprayplan {
+
+/// A view's pyramid: apex at the gun, four side planes through it, a far plane across the axis.
+struct Frustum {
+  Eigen::Vector3d apex, axis;
+  std::array<Eigen::Vector3d, 4> side;  // unit inward normals
+  std::array<Eigen::Vector3d, 4> far_corners;
+  double far_mm = 0;
+
+  /// False only when the ball (centre c, radius r) lies wholly outside.
+  bool meets(const Eigen::Vector3d& c, double r) const {
+    const Eigen::Vector3d v = c - apex;
+    const double along = v.dot(axis);
+    if (along > far_mm + r || along < -r) return false;
+    for (const Eigen::Vector3d& n : side)
+      if (v.dot(n) < -r) return false;
+    return true;
+  }
+};
+
+/// Triangles binned by centroid into a uniform grid over the mesh's box, each with a bounding
+/// sphere about its centroid; a triangle sits in exactly one cell, so a query never needs to
+/// remove duplicates.
+class TriangleGrid {
+ public:
+  /// `mesh` must outlive the grid. cell_mm 0: twice the mean edge length, grown until the grid
+  /// has at most about 2 million cells.
+  TriangleGrid(const Mesh& mesh, double cell_mm);
+
+  /// Appends every face whose bounding sphere meets the frustum. Cells are visited row by
+  /// row along x, each row clipped to the frustum's half-spaces first: a long view across a
+  /// part spans thousands of cells of its bounding box but few of them lie inside.
+  void cull(const Frustum& fr, std::vector<Index>& out) const;
+
+  /// True when the segment from o to s crosses a triangle farther than tol_mm from s (SPEC §2),
+  /// exactly, in double precision.
+  bool occluded(const Eigen::Vector3d& o, const Eigen::Vector3d& s, double tol_mm) const;
+
+  /// The same test against a list of faces (a view's culled triangles, which hold every face
+  /// that can cross a segment from the gun to a sample inside the view).
+  bool occluded(const Eigen::Vector3d& o, const Eigen::Vector3d& s, double tol_mm, const Index* faces,
+                std::size_t count) const;
+
+  Index corner(Index f, int c) const { return mesh_.faces(f, c); }
+  const Eigen::Vector3d& centre(Index f) const { return centre_[f]; }
+  double radius(Index f) const { return radius_[f]; }
+
+ private:
+  std::array<int, 3> clamp_cell(const Eigen::Vector3d& p) const {
+    std::array<int, 3> c;
+    for (int k = 0; k < 3; ++k)
+      c[k] = std::clamp(static_cast<int>(std::floor((p[k] - origin_[k]) / cell_)), 0, dims_[k] - 1);
+    return c;
+  }
+  /// The cells overlapping [lo, hi]; false when none does.
+  bool cell_range(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, std::array<int, 3>& c0,
+                  std::array<int, 3>& c1) const {
+    for (int k = 0; k < 3; ++k) {
+      const double a = std::floor((lo[k] - origin_[k]) / cell_), b = std::floor((hi[k] - origin_[k]) / cell_);
+      if (b < 0 || a > dims_[k] - 1 || !(a <= b)) return false;
+      c0[k] = static_cast<int>(std::max(0.0, a));
+      c1[k] = static_cast<int>(std::min<double>(dims_[k] - 1, b));
+    }
+    return true;
+  }
+  std::int64_t linear(const std::array<int, 3>& c) const {
+    return (static_cast<std::int64_t>(c[2]) * dims_[1] + c[1]) * dims_[0] + c[0];
+  }
+
+  /// Face f crosses the ray o + t·d for some t in (0, t_max).
+  bool blocks(Index f, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max) const {
+    // The bounding sphere first: most faces miss the ray's line by far.
+    const Eigen::Vector3d w = centre_[f] - o;
+    const double along = w.dot(d);
+    if (along < -radius_[f] || along > t_max + radius_[f] || (w - along * d).squaredNorm() > radius_[f] * radius_[f])
+      return false;
+    return ray_triangle_distance(o, d, mesh_.corner(f, 0), mesh_.corner(f, 1), mesh_.corner(f, 2)) < t_max;
+  }
+
+  const Mesh& mesh_;
+  std::vector<Eigen::Vector3d> centre_;
+  std::vector<double> radius_;
+  double max_radius_ = 0, cell_ = 1, half_diagonal_ = 0;
+  Eigen::Vector3d origin_;
+  std::array<int, 3> dims_{1, 1, 1};
+  std::vector<std::int32_t> begin_;  // CSR over cells
+  std::vector<Index> faces_;
+};
+
+}  // namespace sprayplan
