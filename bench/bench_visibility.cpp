@@ -151,9 +151,10 @@ int main(int argc, char** argv) {
     pg = compute_visibility(index, base.position, dir, d, opt, *egl, &sg);
     const double cpu = cpu_seconds() - cpu0;
     const EglStats st = egl_last_stats(*egl);
-    std::printf("  egl run %d: %.3f s wall, %.3f s CPU (cull %.3f, submit %.3f, wait %.3f, refine %.3f); peak RSS %.0f MiB\n",
-                r + 1, sg.occlusion_seconds, cpu, st.cull_seconds, st.submit_seconds, st.wait_seconds, st.refine_seconds,
-                peak_rss_mib());
+    std::printf("  egl run %d: %.3f s wall, %.3f s CPU (cull %.3f, submit %.3f, wait %.3f, decide %.3f, refine %.3f); peak RSS "
+                "%.0f MiB\n",
+                r + 1, sg.occlusion_seconds, cpu, st.cull_seconds, st.submit_seconds, st.wait_seconds, st.decide_seconds,
+                st.refine_seconds, peak_rss_mib());
     if (sg.occlusion_seconds < best_egl) {
       best_egl = sg.occlusion_seconds;
       best_stats = st;
@@ -161,12 +162,12 @@ int main(int argc, char** argv) {
   }
   const EglStats& st = best_stats;
   std::printf("egl occlusion: %lld visible in %.3f s = %.0f guns/s; %lld views in %lld batches, %.0f triangles a view, "
-              "%lld pairs rendered, %lld refined exactly (%.3f %%), %lld outside views\n",
+              "%lld pairs rendered, %lld refined exactly (%.3f %%), %lld outside views, %.1f thin faces a view\n",
               static_cast<long long>(sg.visible), best_egl, guns / best_egl, static_cast<long long>(st.views),
               static_cast<long long>(st.batches), st.views ? double(st.triangles_drawn) / double(st.views) : 0.0,
               static_cast<long long>(st.pairs_rendered), static_cast<long long>(st.pairs_refined),
               st.pairs_rendered ? 100.0 * double(st.pairs_refined) / double(st.pairs_rendered) : 0.0,
-              static_cast<long long>(st.pairs_outside_view));
+              static_cast<long long>(st.pairs_outside_view), st.views ? double(st.thin_faces) / double(st.views) : 0.0);
 
   const Points gpos = gun_positions(base.position, dir, d);
   const double cos_gamma = std::cos(opt.opening_angle_deg * 3.14159265358979323846 / 180);

@@ -31,8 +31,10 @@ class Renderer {
 
   /// Decides the candidates of the guns it takes from `next_gun` until none is left, writing
   /// visible[p] for their pairs only (so renderers on other threads never touch the same bytes).
-  void run(const Points& gun_positions, const Points& gun_axes, const Points& sample_positions, const PairSet& candidates,
-           double hit_tolerance_mm, std::vector<std::uint8_t>& visible, std::atomic<Index>& next_gun);
+  /// own_face[i]: sample i's own face (TriangleGrid::nearest_face), or -1.
+  void run(const Points& gun_positions, const Points& gun_axes, const Points& sample_positions,
+           const std::vector<Index>& own_face, const PairSet& candidates, double hit_tolerance_mm,
+           std::vector<std::uint8_t>& visible, std::atomic<Index>& next_gun);
 
  private:
   class Impl;

@@ -28,6 +28,25 @@ GLuint compile(GLenum type, const std::string& header, std::initializer_list<con
   return s;
 }
 
+/// Links the compiled stages into a program; the shaders are freed with it.
+GLuint link_stages(std::initializer_list<GLuint> stages, const char* what) {
+  const GLuint p = glCreateProgram();
+  for (GLuint s : stages) glAttachShader(p, s);
+  glLinkProgram(p);
+  for (GLuint s : stages) glDeleteShader(s);  // flagged; freed with the program
+  GLint ok = 0;
+  glGetProgramiv(p, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[512] = {};
+    glGetProgramInfoLog(p, sizeof log - 1, nullptr, log);
+    glDeleteProgram(p);
+    std::string line(log);
+    line = line.substr(0, line.find('\n'));
+    throw environment_error(std::string("EGL visibility: the driver cannot link the ") + what + " program: " + line);
+  }
+  return p;
+}
+
 }  // namespace
 
 GLuint link(const std::string& header, std::initializer_list<const char*> vs, std::initializer_list<const char*> fs,
@@ -40,23 +59,12 @@ GLuint link(const std::string& header, std::initializer_list<const char*> vs, st
     glDeleteShader(v);
     throw;
   }
-  const GLuint p = glCreateProgram();
-  glAttachShader(p, v);
-  glAttachShader(p, f);
-  glLinkProgram(p);
-  glDeleteShader(v);  // flagged; freed with the program
-  glDeleteShader(f);
-  GLint ok = 0;
-  glGetProgramiv(p, GL_LINK_STATUS, &ok);
-  if (!ok) {
-    char log[512] = {};
-    glGetProgramInfoLog(p, sizeof log - 1, nullptr, log);
-    glDeleteProgram(p);
-    std::string line(log);
-    line = line.substr(0, line.find('\n'));
-    throw environment_error(std::string("EGL visibility: the driver cannot link the ") + what + " program: " + line);
-  }
-  return p;
+  return link_stages({v, f}, what);
+}
+
+
+GLuint link_compute(const std::string& header, std::initializer_list<const char*> cs, const char* what) {
+  return link_stages({compile(GL_COMPUTE_SHADER, header, cs, what)}, what);
 }
 
 namespace {

@@ -19,6 +19,9 @@ namespace sprayplan::egl {
 GLuint link(const std::string& header, std::initializer_list<const char*> vs, std::initializer_list<const char*> fs,
             const char* what);
 
+/// A compute program from `header` and the pieces `cs`; fails as link() does.
+GLuint link_compute(const std::string& header, std::initializer_list<const char*> cs, const char* what);
+
 /// Throws Error(kEnvironment) naming the pending GL error and `where`, if there is one.
 void check_gl(const char* where);
 

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <limits>
 
+#include "sprayplan/orientation.h"
+#include "sprayplan/surface_query.h"
+
 namespace sprayplan {
 
 TriangleGrid::TriangleGrid(const Mesh& mesh, double cell_mm) : mesh_(mesh) {
@@ -46,6 +49,55 @@ TriangleGrid::TriangleGrid(const Mesh& mesh, double cell_mm) : mesh_(mesh) {
   std::vector<std::int32_t> fill(begin_.begin(), begin_.end() - 1);
   for (Index f = 0; f < nf; ++f) faces_[fill[cell_of[f]]++] = f;
   half_diagonal_ = 0.5 * std::sqrt(3.0) * h;
+
+  normal_.resize(static_cast<size_t>(nf));
+  unit_normal_.resize(static_cast<size_t>(nf));
+  min_altitude_.resize(static_cast<size_t>(nf));
+  for (Index f = 0; f < nf; ++f) {
+    const Eigen::Vector3d a = mesh.corner(f, 0), b = mesh.corner(f, 1), c = mesh.corner(f, 2);
+    normal_[f] = (b - a).cross(c - a);
+    const double area2 = normal_[f].norm();
+    unit_normal_[f] = area2 > 0 ? Eigen::Vector3d(normal_[f] / area2) : Eigen::Vector3d::Zero();
+    min_altitude_[f] = area2 / std::max({(b - a).norm(), (c - b).norm(), (a - c).norm(), 1e-300});
+  }
+  // A component is one-sided when every edge has exactly one neighbour, which runs it the other
+  // way round.
+  const MeshTopology topo = build_topology(mesh);
+  neighbours_ = topo.face_neighbors;
+  Index components = 0;
+  const std::vector<Index> component = face_components(mesh, topo, &components);
+  std::vector<std::uint8_t> closed(static_cast<size_t>(components), 1);
+  for (Index f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const Index g = topo.face_neighbors(f, k), a = mesh.faces(f, k), b = mesh.faces(f, (k + 1) % 3);
+      bool reversed = false;
+      for (int j = 0; g >= 0 && j < 3; ++j) reversed |= mesh.faces(g, j) == b && mesh.faces(g, (j + 1) % 3) == a;
+      if (!reversed) closed[component[f]] = 0;
+    }
+  one_sided_.resize(static_cast<size_t>(nf));
+  for (Index f = 0; f < nf; ++f) one_sided_[f] = closed[component[f]];
+}
+
+Index TriangleGrid::nearest_face(const Eigen::Vector3d& p, double max_mm) const {
+  std::array<int, 3> c0, c1;
+  const double reach = max_mm + max_radius_;
+  if (!cell_range(p.array() - reach, p.array() + reach, c0, c1)) return -1;
+  Index best = -1;
+  double best_d2 = max_mm * max_mm;
+  for (int z = c0[2]; z <= c1[2]; ++z)
+    for (int y = c0[1]; y <= c1[1]; ++y)
+      for (int x = c0[0]; x <= c1[0]; ++x) {
+        const std::int64_t cell = linear({x, y, z});
+        for (std::int32_t k = begin_[cell]; k < begin_[cell + 1]; ++k) {
+          const Index f = faces_[k];
+          const double r = radius_[f] + max_mm;
+          if ((centre_[f] - p).squaredNorm() > r * r) continue;
+          const double d2 =
+              (closest_point_on_triangle(p, mesh_.corner(f, 0), mesh_.corner(f, 1), mesh_.corner(f, 2)) - p).squaredNorm();
+          if (d2 <= best_d2) best = f, best_d2 = d2;
+        }
+      }
+  return best;
 }
 
 

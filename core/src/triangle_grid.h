@@ -56,7 +56,38 @@ class TriangleGrid {
   bool occluded(const Eigen::Vector3d& o, const Eigen::Vector3d& s, double tol_mm, const Index* faces,
                 std::size_t count) const;
 
+  /// The face nearest to p if one lies within max_mm of it, else -1: a sample's own face (a
+  /// sample on an edge or a vertex gets one of the faces there; its neighbourhood holds the
+  /// others).
+  Index nearest_face(const Eigen::Vector3d& p, double max_mm) const;
+
+  /// Whether faces a and b share a corner vertex.
+  bool share_vertex(Index a, Index b) const {
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        if (mesh_.faces(a, i) == mesh_.faces(b, j)) return true;
+    return false;
+  }
+
+  /// True when face f belongs to a closed, consistently wound component and turns its back on
+  /// the point g. Such a face can hide nothing from g that the component's faces turned towards
+  /// g do not hide first: a segment from g (on the coated side) that crosses it has entered the
+  /// solid through one of those. A back face of an open sheet is no such case — it hides what
+  /// lies behind the sheet — so it is kept.
+  bool faces_away_within_solid(Index f, const Eigen::Vector3d& g) const {
+    return one_sided_[f] && normal_[f].dot(g - mesh_.corner(f, 0)) <= 0;
+  }
+
+  /// (v1 − v0) × (v2 − v0) of face f: its normal, scaled by twice its area.
+  const Eigen::Vector3d& normal(Index f) const { return normal_[f]; }
+  const Eigen::Vector3d& unit_normal(Index f) const { return unit_normal_[f]; }
+  /// The face across edge k of face f (corner k to k + 1), or -1 at a boundary or a
+  /// non-manifold edge.
+  Index neighbour(Index f, int k) const { return neighbours_(f, k); }
+  /// The smallest altitude of face f, mm.
+  double min_altitude(Index f) const { return min_altitude_[f]; }
   Index corner(Index f, int c) const { return mesh_.faces(f, c); }
+  const Mesh& mesh() const { return mesh_; }
   const Eigen::Vector3d& centre(Index f) const { return centre_[f]; }
   double radius(Index f) const { return radius_[f]; }
 
@@ -95,6 +126,11 @@ class TriangleGrid {
   const Mesh& mesh_;
   std::vector<Eigen::Vector3d> centre_;
   std::vector<double> radius_;
+  std::vector<Eigen::Vector3d> normal_;    // (v1 − v0) × (v2 − v0), not normalised
+  std::vector<Eigen::Vector3d> unit_normal_;
+  std::vector<double> min_altitude_;
+  Triangles neighbours_;
+  std::vector<std::uint8_t> one_sided_;   // in a closed, consistently wound component
   double max_radius_ = 0, cell_ = 1, half_diagonal_ = 0;
   Eigen::Vector3d origin_;
   std::array<int, 3> dims_{1, 1, 1};

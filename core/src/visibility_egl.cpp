@@ -34,10 +34,6 @@ bool EglOptions::validate(std::string* error) const {
     why << "max_half_angle_deg must lie in (0, 75] degrees, got " << max_half_angle_deg;
   else if (!(near_mm > 0 && near_mm <= 10))
     why << "near_mm must lie in (0, 10] mm, got " << near_mm;
-  else if (!(polygon_offset_factor >= 0 && polygon_offset_factor <= 64))
-    why << "polygon_offset_factor must lie in [0, 64], got " << polygon_offset_factor;
-  else if (!(polygon_offset_units >= 0 && polygon_offset_units <= 1e6))
-    why << "polygon_offset_units must lie in [0, 1e6], got " << polygon_offset_units;
   else if (!(cull_cell_mm == 0 || (cull_cell_mm >= 0.01 && cull_cell_mm <= 1e5)))
     why << "cull_cell_mm must be 0 (automatic) or lie in [0.01, 1e5] mm, got " << cull_cell_mm;
   else if (threads < 0 || threads > 64)
@@ -78,12 +74,19 @@ class EglBackend final : public OcclusionBackend {
     std::lock_guard lock(mutex_);  // one call at a time: each renderer's GL state is its own
     const auto t0 = Clock::now();
     visible.assign(cand.samples.size(), 0);
+    // Each sample's own face: the nearest within the hit tolerance, the surface SPEC §2 lets
+    // it lie on (a floor of 1 nm keeps samples computed in double on their face when the
+    // tolerance is 0).
+    own_face_.resize(static_cast<size_t>(sp.rows()));
+    const double own_mm = std::max(tol, 1e-6);
+#pragma omp parallel for schedule(static, 256)
+    for (Index i = 0; i < sp.rows(); ++i) own_face_[i] = grid_.nearest_face(sp.row(i).transpose(), own_mm);
     std::atomic<Index> next_gun{0};
     const size_t n = std::min<size_t>(renderers_.size(), static_cast<size_t>(std::max<Index>(1, cand.num_guns() / 64)));
     std::vector<std::exception_ptr> errors(n);
     auto work = [&](size_t k) {
       try {
-        renderers_[k]->run(g, axes, sp, cand, tol, visible, next_gun);
+        renderers_[k]->run(g, axes, sp, own_face_, cand, tol, visible, next_gun);
       } catch (...) {
         errors[k] = std::current_exception();
         next_gun = cand.num_guns();  // the others stop at their next batch
@@ -103,10 +106,12 @@ class EglBackend final : public OcclusionBackend {
       stats_.triangles_drawn += s.triangles_drawn;
       stats_.pairs_rendered += s.pairs_rendered;
       stats_.pairs_refined += s.pairs_refined;
+      stats_.thin_faces += s.thin_faces;
       stats_.pairs_outside_view += s.pairs_outside_view;
       stats_.cull_seconds += s.cull_seconds;
       stats_.submit_seconds += s.submit_seconds;
       stats_.wait_seconds += s.wait_seconds;
+      stats_.decide_seconds += s.decide_seconds;
       stats_.refine_seconds += s.refine_seconds;
     }
     stats_.contexts = static_cast<int>(n);
@@ -118,6 +123,7 @@ class EglBackend final : public OcclusionBackend {
   Mesh mesh_;
   TriangleGrid grid_;
   std::vector<std::unique_ptr<egl::Renderer>> renderers_;
+  std::vector<Index> own_face_;  // per sample of the current call
   mutable std::mutex mutex_;
   EglStats stats_;
 };

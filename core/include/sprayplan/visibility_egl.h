@@ -4,18 +4,19 @@
 // one exists) or Mesa's surfaceless platform, a desktop OpenGL ≥ 4.3 core context and no window
 // or X server. On machines without a GPU it runs on Mesa's llvmpipe.
 //
-// Method (docs/visibility-egl.md argues each choice): every gun renders the workpiece's depth
-// into its own tile of a large depth-only framebuffer, looking along its axis with a square view
-// just wide enough for all its candidates; only the triangles near that view are drawn (a uniform
-// grid over the triangles). Then each candidate sample is drawn as a one-pixel point that compares
-// its depth with the depth at the 2 × 2 pixel centres around its exact position and writes a
-// verdict into a shader-storage buffer at its pair's index: visible (all four in front),
-// occluded (none), or ambiguous — an occluder's edge passes within a pixel — in which case the
-// CPU decides that pair exactly against the view's culled triangles. Samples that share a pixel therefore never hide
-// each other (the item buffer's failure mode), rasterisation errors at occluder edges are caught
-// rather than counted, and one read-back of a small flag buffer serves a batch of hundreds of
-// views. The mesh pass carries a slope-scaled depth bias (glPolygonOffset) so that a sample is
-// not hidden by its own surface.
+// Method (docs/visibility-egl.md argues each choice): the paper's item buffer. Every gun renders
+// the face ids of the workpiece into its own tile of a large framebuffer, the depth buffer
+// keeping the nearest face, looking along its axis with a square view just wide enough for all
+// its candidates; only the triangles near that view are drawn (a uniform grid over the
+// triangles), and of closed solids only the faces turned towards the gun. For every candidate
+// the owners of the 2 × 2 pixel centres around its exact position are read back, and the CPU
+// judges the pair from them in double precision: an owner that the segment from the gun to the
+// sample crosses proves it occluded; the sample's own face or a face sharing a vertex with it,
+// or a surface lying deeper than the sample, at all four centres means visible; anything else
+// (an occluder's edge within a pixel, a foreign surface touching the sample's own) is decided
+// exactly against the view's triangles. There is no depth bias: the sample's own surface is
+// recognised by its id, not by its depth, so a back side seen at a grazing angle cannot leak
+// through. One read-back of the owners serves a batch of hundreds of views.
 //
 // Threads: a backend owns EglOptions::threads GL contexts (by default one per OpenMP thread); a
 // test() call renders with all of them at once, one thread each, the calling thread included,
@@ -63,19 +64,6 @@ struct EglOptions {
   /// as the ray casters do. Candidates nearer than 4·near_mm are decided on the CPU.
   /// Allowed: (0, 10].
   double near_mm = 1e-3;
-  /// glPolygonOffset(factor, units) on the mesh's depth pass: pushes the surface back by
-  /// factor × its depth slope per pixel plus units × the depth's resolution (2⁻²³ of the
-  /// triangle's largest depth: with reversed Z, units × 1.2e-7 × distance in mm), so that a
-  /// sample is not hidden by its own surface rasterised at a pixel centre beside it. Each point
-  /// reads the 2 × 2 pixel centres around it, at most one pixel away along each axis, so 2
-  /// keeps a planar surface in front of its own samples. Less makes more pairs ambiguous (exact
-  /// on the CPU, slower); more lets samples that sit just behind a surface seen at a grazing
-  /// angle come out visible (the bias grows with that surface's slope): on the B-pillar 1.5 / 2
-  /// / 4 leave 0.085 / 0.11 / 0.21 % of the candidates visible that Embree finds occluded, all
-  /// but a tenth of them back-facing or outside the cone at the current distance. Allowed: factor in [0, 64], units
-  /// in [0, 1e6].
-  double polygon_offset_factor = 2;
-  double polygon_offset_units = 256;
   /// Cell size of the uniform grid over the triangles used to cull each view, mm; 0 chooses
   /// twice the mean edge length (bounded so the grid stays under ~2 million cells).
   /// Allowed: 0 or [0.01, 1e5].
@@ -100,14 +88,16 @@ struct EglStats {
   std::int64_t views = 0;               // guns rendered (guns with a renderable candidate)
   std::int64_t batches = 0;             // framebuffer fills, each with one read-back
   std::int64_t triangles_drawn = 0;     // after culling, over all views
-  std::int64_t pairs_rendered = 0;      // candidates drawn as points
-  std::int64_t pairs_refined = 0;       // ... of those, ambiguous (an occluder edge within a pixel): exact test
+  std::int64_t pairs_rendered = 0;      // candidates judged from the item buffer
+  std::int64_t pairs_refined = 0;       // ... of those, not settled by their pixels' owners: exact test
+  std::int64_t thin_faces = 0;          // over all views: faces thinner than 2 px in the image, tested exactly
   std::int64_t pairs_outside_view = 0;  // candidates too far off the axis or too near: exact test
   // Seconds summed over the contexts' threads:
   double cull_seconds = 0;    // view set-up, triangle culling, exact tests outside views
   double submit_seconds = 0;  // GL calls (llvmpipe transforms and bins triangles here)
   double wait_seconds = 0;    // waiting for the rasteriser and reading the flags back
-  double refine_seconds = 0;  // exact tests of ambiguous pairs
+  double decide_seconds = 0;  // judging pairs from their pixels' owners
+  double refine_seconds = 0;  // exact tests of the pairs the owners did not settle
   double seconds = 0;         // the whole call, wall clock
 };
 
