@@ -146,20 +146,24 @@ class Renderer::Impl {
       throw environment_error("EGL visibility: atlas_px " + std::to_string(options_.atlas_px) +
                               " exceeds the renderer's maximum texture size " + std::to_string(max_size));
 
-    // Every face its own three vertices, carrying its id (see kItemVertex). Float positions,
-    // relative to nothing in particular: parts are below a few metres, where float keeps about
-    // 1e-4 mm, and only the owners come from them — every decision is taken in double.
+    // The mesh's vertices, then one more copy of each face's first corner carrying the face's
+    // id: a face is drawn as (corner 1, corner 2, its copy), so that its last vertex — the
+    // provoking one, whose flat attribute the whole face takes — is its own, while its other two
+    // corners are shared and llvmpipe's vertex cache reuses them (three vertices of its own per
+    // face cost a third more vertex work). Float positions, relative to nothing in particular:
+    // parts are below a few metres, where float keeps about 1e-4 mm, and only the owners come
+    // from them — every decision is taken in double.
     struct Vertex {
       float x, y, z;
       std::uint32_t face;
     };
-    std::vector<Vertex> v(3 * static_cast<size_t>(mesh_.num_faces()));
-    for (Index f = 0; f < mesh_.num_faces(); ++f)
-      for (int c = 0; c < 3; ++c) {
-        const Eigen::Vector3d p = mesh_.corner(f, c);
-        v[3 * static_cast<size_t>(f) + c] = {static_cast<float>(p.x()), static_cast<float>(p.y()),
-                                             static_cast<float>(p.z()), static_cast<std::uint32_t>(f)};
-      }
+    const size_t nv = static_cast<size_t>(mesh_.num_vertices());
+    std::vector<Vertex> v(nv + static_cast<size_t>(mesh_.num_faces()));
+    auto vertex = [](const Eigen::Vector3d& p, std::uint32_t face) {
+      return Vertex{static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), face};
+    };
+    for (Index i = 0; i < mesh_.num_vertices(); ++i) v[i] = vertex(mesh_.vertices.row(i).transpose(), 0);
+    for (Index f = 0; f < mesh_.num_faces(); ++f) v[nv + f] = vertex(mesh_.corner(f, 0), static_cast<std::uint32_t>(f));
     glGenBuffers(1, &vertex_buffer_);
     glBindBuffer(GL_ARRAY_BUFFER, vertex_buffer_);
     glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(std::max<size_t>(16, v.size() * sizeof(Vertex))),
@@ -210,6 +214,7 @@ class Renderer::Impl {
     glDisable(GL_CULL_FACE);
     glDisable(GL_MULTISAMPLE);
     glDisable(GL_DITHER);
+    glProvokingVertex(GL_LAST_VERTEX_CONVENTION);  // the default, which the vertex layout relies on
     check_gl("while creating the renderer");
   }
 
@@ -363,8 +368,12 @@ class Renderer::Impl {
       stats_.pairs_rendered += count;
     }
     slot.index_data.resize(3 * slot.faces.size());
-    for (size_t k = 0; k < slot.faces.size(); ++k)
-      for (int c = 0; c < 3; ++c) slot.index_data[3 * k + c] = static_cast<std::uint32_t>(3 * slot.faces[k] + c);
+    for (size_t k = 0; k < slot.faces.size(); ++k) {
+      const Index f = slot.faces[k];
+      slot.index_data[3 * k] = static_cast<std::uint32_t>(grid_.corner(f, 1));
+      slot.index_data[3 * k + 1] = static_cast<std::uint32_t>(grid_.corner(f, 2));
+      slot.index_data[3 * k + 2] = static_cast<std::uint32_t>(mesh_.num_vertices() + f);  // provoking: see create_gl_objects
+    }
   }
 
   /// Appends face f to slot.thin if it is a sliver in the view's image that can stand alone:

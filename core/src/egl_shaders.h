@@ -21,8 +21,8 @@ layout(std430, binding = 3) readonly buffer Views { ViewData view[]; };
 // nearest. One draw a view, with the viewport on its tile: the frustum's own clipping keeps the
 // triangles inside. (One multi-draw a batch, with clip distances for the tiles, measured slower
 // on llvmpipe: user clip planes take its vertex pipeline off the fast path.) The id comes in as
-// a vertex attribute, every face having its own three vertices: gl_PrimitiveID made llvmpipe's
-// draws 3.5 times slower.
+// a flat vertex attribute, every face having a provoking vertex of its own (egl_renderer.cpp):
+// gl_PrimitiveID made llvmpipe's draws 3.5 times slower.
 constexpr const char* kItemVertex = R"(
 layout(location = 0) in vec3 position;
 layout(location = 1) in uint face;
