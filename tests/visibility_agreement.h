@@ -5,6 +5,7 @@
 // bench/bench_visibility_agreement.cpp (the paper's densities, printed).
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <iterator>

@@ -376,7 +376,8 @@ class Renderer::Impl {
     }
   }
 
-  /// Appends face f to slot.thin if it is a sliver in the view's image that can stand alone:
+  /// Appends face f (one that may_be_thin) to slot.thin if it is a sliver in the view's image
+  /// that can stand alone:
   /// thinner than kThinPx, with an edge on the outline of what is drawn (a boundary edge, an
   /// edge to a face turned the other way, or to a face not drawn in this view), or reaching near
   /// the gun. The item buffer samples each pixel at its centre, so such a sliver — a rib's end
@@ -388,15 +389,7 @@ class Renderer::Impl {
   /// does.
   void note_if_thin(const View& v, Index f, Slot& slot) const {
     const double px_per_tan = options_.tile_px / (2 * v.half);
-    const Eigen::Vector3d rc = grid_.centre(f) - v.gun;
-    const double zc = rc.dot(v.a), rad = grid_.radius(f);
-    if (zc - rad > 4 * options_.near_mm) {
-      // Most faces are wide by far, which a bound shows without projecting them: seen along
-      // rc, a face's smallest altitude h shrinks to no less than h·|n·rc|/|rc| (its area
-      // shrinks by that factor, its longest edge does not grow), and perspective at depth z
-      // divides by z (the farthest depth of its ball, with a quarter to spare for its spread).
-      const double h = grid_.min_altitude(f) * grid_.unit_normal(f).dot(rc) * px_per_tan, far = zc + rad;
-      if (h * h >= (1.25 * kThinPx) * (1.25 * kThinPx) * rc.squaredNorm() * far * far) return;
+    if (grid_.centre(f).dot(v.a) - v.gun.dot(v.a) - grid_.radius(f) > 4 * options_.near_mm) {
       const bool front = grid_.normal(f).dot(v.gun - mesh_.corner(f, 0)) > 0;
       bool outline = false;
       for (int k = 0; k < 3 && !outline; ++k) {
@@ -422,6 +415,18 @@ class Renderer::Impl {
     if (near) box = Eigen::AlignedBox2d(Eigen::Vector2d::Constant(-1e30), Eigen::Vector2d::Constant(1e30));
     slot.thin.push_back({f, static_cast<float>(box.min().x()), static_cast<float>(box.min().y()),
                          static_cast<float>(box.max().x()), static_cast<float>(box.max().y())});
+  }
+
+  /// False when face f (rc = its ball's centre − the gun, zc = rc·a, rad its radius) is surely
+  /// at least 1.25·kThinPx wide in the view's image. Most faces are, which this bound shows
+  /// without projecting them: seen along rc, a face's smallest altitude h shrinks to no less
+  /// than h·|n·rc|/|rc| (its area shrinks by that factor, its longest edge does not grow), and
+  /// perspective at depth z divides by z (the farthest depth of its ball, with a quarter to
+  /// spare for its spread).
+  bool may_be_thin(const View& v, Index f, const Eigen::Vector3d& rc, double zc, double rad) const {
+    if (!(zc - rad > 4 * options_.near_mm)) return true;
+    const double h = grid_.min_altitude(f) * grid_.unit_normal(f).dot(rc) * options_.tile_px / (2 * v.half), far = zc + rad;
+    return h * h < (1.25 * kThinPx) * (1.25 * kThinPx) * rc.squaredNorm() * far * far;
   }
 
   /// The view's slivers by image cell, each in every cell its box grown by a pixel touches, so
@@ -505,9 +510,12 @@ class Renderer::Impl {
       if (!needed) continue;
       faces[keep++] = f;
       drawn_[f] = view_serial_;
+      if (may_be_thin(view, f, v, z, r)) suspects_.push_back(f);
     }
     faces.resize(keep);
-    for (size_t k = first; k < faces.size(); ++k) note_if_thin(view, faces[k], slot);
+    // Only now is it known which faces this view draws (note_if_thin asks of the neighbours).
+    for (Index f : suspects_) note_if_thin(view, f, slot);
+    suspects_.clear();
     ++view_serial_;
   }
 
@@ -717,6 +725,7 @@ class Renderer::Impl {
   };
   std::vector<EyeSample> eye_;  // this view's candidates
   std::vector<std::uint32_t> drawn_;  // per face: the serial of the last view that drew it
+  std::vector<Index> suspects_;        // this view's faces that may be slivers
   std::uint32_t view_serial_ = 1;
   std::array<float, kDepthCells * kDepthCells> deepest_;
 };

@@ -8,6 +8,16 @@ namespace sprayplan::egl {
 
 namespace {
 
+/// Throws the first line of an object's info log (a shader's or a program's), after `get_log`
+/// has filled it and the object is deleted.
+template <class GetLog>
+[[noreturn]] void fail_with_log(const std::string& what, GetLog get_log) {
+  char log[512] = {};
+  get_log(log, static_cast<GLsizei>(sizeof log - 1));
+  std::string line(log);
+  throw environment_error("EGL visibility: " + what + ": " + line.substr(0, line.find('\n')));
+}
+
 /// Compiles `header` (the #version line and whatever must follow it), then `sources` in order.
 GLuint compile(GLenum type, const std::string& header, std::initializer_list<const char*> sources, const char* what) {
   const GLuint s = glCreateShader(type);
@@ -17,14 +27,11 @@ GLuint compile(GLenum type, const std::string& header, std::initializer_list<con
   glCompileShader(s);
   GLint ok = 0;
   glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
-  if (!ok) {
-    char log[512] = {};
-    glGetShaderInfoLog(s, sizeof log - 1, nullptr, log);
-    glDeleteShader(s);
-    std::string line(log);
-    line = line.substr(0, line.find('\n'));
-    throw environment_error(std::string("EGL visibility: the driver rejected the ") + what + " shader: " + line);
-  }
+  if (!ok)
+    fail_with_log(std::string("the driver rejected the ") + what + " shader", [&](char* log, GLsizei n) {
+      glGetShaderInfoLog(s, n, nullptr, log);
+      glDeleteShader(s);
+    });
   return s;
 }
 
@@ -36,14 +43,11 @@ GLuint link_stages(std::initializer_list<GLuint> stages, const char* what) {
   for (GLuint s : stages) glDeleteShader(s);  // flagged; freed with the program
   GLint ok = 0;
   glGetProgramiv(p, GL_LINK_STATUS, &ok);
-  if (!ok) {
-    char log[512] = {};
-    glGetProgramInfoLog(p, sizeof log - 1, nullptr, log);
-    glDeleteProgram(p);
-    std::string line(log);
-    line = line.substr(0, line.find('\n'));
-    throw environment_error(std::string("EGL visibility: the driver cannot link the ") + what + " program: " + line);
-  }
+  if (!ok)
+    fail_with_log(std::string("the driver cannot link the ") + what + " program", [&](char* log, GLsizei n) {
+      glGetProgramInfoLog(p, n, nullptr, log);
+      glDeleteProgram(p);
+    });
   return p;
 }
 

@@ -79,24 +79,17 @@ TriangleGrid::TriangleGrid(const Mesh& mesh, double cell_mm) : mesh_(mesh) {
 }
 
 Index TriangleGrid::nearest_face(const Eigen::Vector3d& p, double max_mm) const {
-  std::array<int, 3> c0, c1;
   const double reach = max_mm + max_radius_;
-  if (!cell_range(p.array() - reach, p.array() + reach, c0, c1)) return -1;
   Index best = -1;
   double best_d2 = max_mm * max_mm;
-  for (int z = c0[2]; z <= c1[2]; ++z)
-    for (int y = c0[1]; y <= c1[1]; ++y)
-      for (int x = c0[0]; x <= c1[0]; ++x) {
-        const std::int64_t cell = linear({x, y, z});
-        for (std::int32_t k = begin_[cell]; k < begin_[cell + 1]; ++k) {
-          const Index f = faces_[k];
-          const double r = radius_[f] + max_mm;
-          if ((centre_[f] - p).squaredNorm() > r * r) continue;
-          const double d2 =
-              (closest_point_on_triangle(p, mesh_.corner(f, 0), mesh_.corner(f, 1), mesh_.corner(f, 2)) - p).squaredNorm();
-          if (d2 <= best_d2) best = f, best_d2 = d2;
-        }
-      }
+  any_face_in(p.array() - reach, p.array() + reach, [&](Index f) {
+    const double r = radius_[f] + max_mm;
+    if ((centre_[f] - p).squaredNorm() > r * r) return false;
+    const double d2 =
+        (closest_point_on_triangle(p, mesh_.corner(f, 0), mesh_.corner(f, 1), mesh_.corner(f, 2)) - p).squaredNorm();
+    if (d2 <= best_d2) best = f, best_d2 = d2;
+    return false;
+  });
   return best;
 }
 
@@ -141,21 +134,8 @@ bool TriangleGrid::occluded(const Eigen::Vector3d& o, const Eigen::Vector3d& s, 
   const double len = (s - o).norm();
   if (!(len > tol_mm)) return false;
   const Eigen::Vector3d d = (s - o) / len;
-  Eigen::Vector3d lo = o.cwiseMin(s), hi = o.cwiseMax(s);
-  lo.array() -= max_radius_;
-  hi.array() += max_radius_;
-  std::array<int, 3> c0, c1;
-  if (!cell_range(lo, hi, c0, c1)) return false;
-  for (int z = c0[2]; z <= c1[2]; ++z)
-    for (int y = c0[1]; y <= c1[1]; ++y)
-      for (int x = c0[0]; x <= c1[0]; ++x) {
-        const std::int64_t cell = linear({x, y, z});
-        for (std::int32_t k = begin_[cell]; k < begin_[cell + 1]; ++k) {
-          const Index f = faces_[k];
-          if (blocks(f, o, d, len - tol_mm)) return true;
-        }
-      }
-  return false;
+  const Eigen::Vector3d lo = o.cwiseMin(s).array() - max_radius_, hi = o.cwiseMax(s).array() + max_radius_;
+  return any_face_in(lo, hi, [&](Index f) { return blocks(f, o, d, len - tol_mm); });
 }
 
 

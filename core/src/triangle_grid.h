@@ -109,6 +109,21 @@ class TriangleGrid {
     }
     return true;
   }
+  /// Calls fn(face) for the faces binned in the cells overlapping [lo, hi] until it returns true;
+  /// returns whether it did.
+  template <class Fn>
+  bool any_face_in(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, Fn&& fn) const {
+    std::array<int, 3> c0, c1;
+    if (!cell_range(lo, hi, c0, c1)) return false;
+    for (int z = c0[2]; z <= c1[2]; ++z)
+      for (int y = c0[1]; y <= c1[1]; ++y)
+        for (int x = c0[0]; x <= c1[0]; ++x) {
+          const std::int64_t cell = linear({x, y, z});
+          for (std::int32_t k = begin_[cell]; k < begin_[cell + 1]; ++k)
+            if (fn(faces_[k])) return true;
+        }
+    return false;
+  }
   std::int64_t linear(const std::array<int, 3>& c) const {
     return (static_cast<std::int64_t>(c[2]) * dims_[1] + c[1]) * dims_[0] + c[0];
   }
