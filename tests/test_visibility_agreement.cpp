@@ -26,5 +26,29 @@ TEST(VisibilityAgreement, EglItemBufferAgreesWithEmbreeOnSheetParts) {
   }
 }
 
+TEST(VisibilityAgreement, BackFacesOfAClosedSolidAreCulledAndHideNothing) {
+  std::string why;
+  if (!egl_display_available(&why)) GTEST_SKIP() << "no EGL display: " << why;
+  // The same box on a plate twice: welded, a closed solid whose back faces the renderer may
+  // cull; unwelded, six open sheets that it must draw from both sides. Same faces, same order.
+  const Mesh plate = test::grid_plane(160, 160, 4);
+  const Mesh open_box = test::box({-20, -20, 0}, {20, 20, 30}, 4);
+  const Mesh solid = test::joined(plate, test::welded(open_box)), sheets = test::joined(plate, open_box);
+  const test::AgreementScene scene = test::agreement_scene({"block", solid}, 4, 8, 10);
+  ASSERT_EQ(scene.mesh.num_faces(), sheets.num_faces());
+  const SampleIndex index(scene.samples.position, scene.samples.normal);
+  const VisibilityOptions opt;
+  auto culled = make_egl_backend(scene.mesh), two_sided = make_egl_backend(sheets);
+  const PairSet a = compute_visibility(index, scene.base, scene.dir, scene.d, opt, *culled);
+  const PairSet b = compute_visibility(index, scene.base, scene.dir, scene.d, opt, *two_sided);
+  EXPECT_EQ(a.offsets, b.offsets);
+  EXPECT_EQ(a.samples, b.samples);
+  const std::int64_t drawn_culled = egl_last_stats(*culled).triangles_drawn,
+                     drawn_both = egl_last_stats(*two_sided).triangles_drawn;
+  std::printf("[ agree    ] block: %lld triangles drawn with the solid's back faces culled, %lld without\n",
+              static_cast<long long>(drawn_culled), static_cast<long long>(drawn_both));
+  EXPECT_LT(drawn_culled, drawn_both);
+}
+
 }  // namespace
 }  // namespace sprayplan
