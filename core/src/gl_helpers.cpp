@@ -8,13 +8,24 @@ namespace sprayplan::egl {
 
 namespace {
 
-/// Throws the first line of an object's info log (a shader's or a program's), after `get_log`
-/// has filled it and the object is deleted.
-template <class GetLog>
-[[noreturn]] void fail_with_log(const std::string& what, GetLog get_log) {
+/// How to ask a shader or a program for its status and its log, and to delete it.
+struct StatusQuery {
+  void (*get)(GLuint, GLenum, GLint*);
+  void (*log)(GLuint, GLsizei, GLsizei*, GLchar*);
+  void (*remove)(GLuint);
+};
+constexpr StatusQuery kShader{glGetShaderiv, glGetShaderInfoLog, glDeleteShader};
+constexpr StatusQuery kProgram{glGetProgramiv, glGetProgramInfoLog, glDeleteProgram};
+
+/// Unless `status` is set on `object`: deletes it and throws the first line of its log.
+void require(GLuint object, GLenum status, const StatusQuery& q, const std::string& what) {
+  GLint ok = 0;
+  q.get(object, status, &ok);
+  if (ok) return;
   char log[512] = {};
-  get_log(log, static_cast<GLsizei>(sizeof log - 1));
-  std::string line(log);
+  q.log(object, sizeof log - 1, nullptr, log);
+  q.remove(object);
+  const std::string line(log);
   throw environment_error("EGL visibility: " + what + ": " + line.substr(0, line.find('\n')));
 }
 
@@ -25,13 +36,7 @@ GLuint compile(GLenum type, const std::string& header, std::initializer_list<con
   parts.insert(parts.end(), sources.begin(), sources.end());
   glShaderSource(s, static_cast<GLsizei>(parts.size()), parts.data(), nullptr);
   glCompileShader(s);
-  GLint ok = 0;
-  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
-  if (!ok)
-    fail_with_log(std::string("the driver rejected the ") + what + " shader", [&](char* log, GLsizei n) {
-      glGetShaderInfoLog(s, n, nullptr, log);
-      glDeleteShader(s);
-    });
+  require(s, GL_COMPILE_STATUS, kShader, std::string("the driver rejected the ") + what + " shader");
   return s;
 }
 
@@ -41,13 +46,7 @@ GLuint link_stages(std::initializer_list<GLuint> stages, const char* what) {
   for (GLuint s : stages) glAttachShader(p, s);
   glLinkProgram(p);
   for (GLuint s : stages) glDeleteShader(s);  // flagged; freed with the program
-  GLint ok = 0;
-  glGetProgramiv(p, GL_LINK_STATUS, &ok);
-  if (!ok)
-    fail_with_log(std::string("the driver cannot link the ") + what + " program", [&](char* log, GLsizei n) {
-      glGetProgramInfoLog(p, n, nullptr, log);
-      glDeleteProgram(p);
-    });
+  require(p, GL_LINK_STATUS, kProgram, std::string("the driver cannot link the ") + what + " program");
   return p;
 }
 
