@@ -461,6 +461,57 @@ class Renderer::Impl {
     }
   }
 
+  /// The cell (of kRefineCells² over the view) that holds the projection of point p, which lies
+  /// in the view; or the extra cell kRefineCells² for points at or behind the gun's plane.
+  int image_cell(const View& v, const Eigen::Vector3d& p) const {
+    const Eigen::Vector3d r = p - v.gun;
+    const double z = r.dot(v.a);
+    if (!(z > 0)) return kRefineCells * kRefineCells;
+    const double to_cell = kRefineCells / (2 * v.half);
+    const int x = std::clamp(static_cast<int>(std::floor((r.dot(v.u) / z - v.cx + v.half) * to_cell)), 0, kRefineCells - 1);
+    const int y = std::clamp(static_cast<int>(std::floor((r.dot(v.w) / z - v.cy + v.half) * to_cell)), 0, kRefineCells - 1);
+    return y * kRefineCells + x;
+  }
+
+  /// Bins the view's faces by the image cells their balls' projections can touch (a ball that
+  /// reaches behind the gun's plane, into every cell), for the exact tests of a view with many
+  /// pairs to refine: they then try the few faces around each sample, not all the view's.
+  void bin_view_faces(const View& v, const Slot& slot) {
+    constexpr int n = kRefineCells;
+    const double to_cell = n / (2 * v.half);
+    auto range = [&](Index f, int& x0, int& x1, int& y0, int& y1) {
+      const Eigen::Vector3d r = grid_.centre(f) - v.gun;
+      const double rad = grid_.radius(f), z = r.dot(v.a);
+      if (!(z - rad > 0)) return x0 = y0 = 0, x1 = y1 = n - 1, void();
+      // The ball lies in the box x ± rad, z ± rad, whose tangents are extreme at its corners.
+      const double x = r.dot(v.u), y = r.dot(v.w), i0 = 1 / (z - rad), i1 = 1 / (z + rad);
+      auto cell = [&](double t, double c) { return std::clamp(static_cast<int>(std::floor((t - c + v.half) * to_cell)), 0, n - 1); };
+      x0 = cell(std::min((x - rad) * i0, (x - rad) * i1), v.cx), x1 = cell(std::max((x + rad) * i0, (x + rad) * i1), v.cx);
+      y0 = cell(std::min((y - rad) * i0, (y - rad) * i1), v.cy), y1 = cell(std::max((y + rad) * i0, (y + rad) * i1), v.cy);
+    };
+    // Cell n·n (points behind the gun's plane) gets every face.
+    view_bins_.assign(n * n + 2, 0);
+    for (std::int64_t k = v.face_first; k < v.face_first + v.face_count; ++k) {
+      int x0, x1, y0, y1;
+      range(slot.faces[k], x0, x1, y0, y1);
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) ++view_bins_[y * n + x + 1];
+      ++view_bins_[n * n + 1];
+    }
+    for (int c = 0; c < n * n + 1; ++c) view_bins_[c + 1] += view_bins_[c];
+    view_faces_.resize(static_cast<size_t>(view_bins_[n * n + 1]));
+    std::vector<std::int32_t>& fill = view_fill_;
+    fill.assign(view_bins_.begin(), view_bins_.end() - 1);
+    for (std::int64_t k = v.face_first; k < v.face_first + v.face_count; ++k) {
+      const Index f = slot.faces[k];
+      int x0, x1, y0, y1;
+      range(f, x0, x1, y0, y1);
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) view_faces_[fill[y * n + x]++] = f;
+      view_faces_[fill[n * n]++] = f;
+    }
+  }
+
   /// Removes from faces[first..] the faces that lie behind every candidate near them in the
   /// image: they can hide nothing. The image is split into kDepthCells² cells holding the
   /// deepest candidate of the cell and its eight neighbours (a sample's owners are read a
@@ -598,21 +649,37 @@ class Renderer::Impl {
     t0 = Clock::now();
     double refine = 0;
     for (const View& v : slot.views) {
+      unsure_.clear();
       for (std::int64_t k = v.pair_first; k < v.pair_first + v.pair_count; ++k) {
         const Index i = static_cast<Index>(slot.pair_sample[k]);
-        const Eigen::Vector3d s = sp.row(i).transpose();
-        Verdict verdict = decide(v, slot, s, (*own_face_)[i], &slot.owner_data[kOwnerWords * static_cast<size_t>(k)], tol);
-        if (verdict == Verdict::kUnsure) {
-          // An occluder's edge or a foreign surface within reach of the sample: decide exactly.
-          const auto tr = Clock::now();
-          ++stats_.pairs_refined;
-          verdict = grid_.occluded(v.gun, s, tol, slot.faces.data() + v.face_first, static_cast<size_t>(v.face_count))
-                        ? Verdict::kOccluded
-                        : Verdict::kVisible;
-          refine += seconds_since(tr);
-        }
-        visible[slot.pair_global[k]] = verdict == Verdict::kVisible ? 1 : 0;
+        const Verdict verdict =
+            decide(v, slot, sp.row(i).transpose(), (*own_face_)[i], &slot.owner_data[kOwnerWords * static_cast<size_t>(k)], tol);
+        if (verdict == Verdict::kUnsure)
+          unsure_.push_back(k);
+        else
+          visible[slot.pair_global[k]] = verdict == Verdict::kVisible ? 1 : 0;
       }
+      if (unsure_.empty()) continue;
+      // An occluder's edge or a foreign surface within reach of the sample: decide exactly.
+      const auto tr = Clock::now();
+      stats_.pairs_refined += static_cast<std::int64_t>(unsure_.size());
+      const Index* faces = slot.faces.data() + v.face_first;
+      const bool binned = unsure_.size() >= kBinFrom;
+      if (binned) bin_view_faces(v, slot);
+      for (std::int64_t k : unsure_) {
+        const Eigen::Vector3d s = sp.row(slot.pair_sample[k]).transpose();
+        bool occluded;
+        if (binned) {
+          // Only the faces whose image can hold the sample's: a face that the segment crosses
+          // covers the sample's projection, so its ball's does.
+          const std::int32_t* cell = &view_bins_[static_cast<size_t>(image_cell(v, s))];
+          occluded = grid_.occluded(v.gun, s, tol, view_faces_.data() + cell[0], static_cast<size_t>(cell[1] - cell[0]));
+        } else {
+          occluded = grid_.occluded(v.gun, s, tol, faces, static_cast<size_t>(v.face_count));
+        }
+        visible[slot.pair_global[k]] = occluded ? 0 : 1;
+      }
+      refine += seconds_since(tr);
     }
     stats_.refine_seconds += refine;
     stats_.decide_seconds += seconds_since(t0) - refine;
@@ -720,12 +787,17 @@ class Renderer::Impl {
   static constexpr double kThinPx = 1.05;  // see note_if_thin
   static constexpr int kThinCells = 16;     // image cells per side for bin_thin_faces
   static constexpr double kCosBend = 0.866;  // cos 30°: see decide
+  static constexpr int kRefineCells = 16;    // image cells per side for bin_view_faces
+  static constexpr size_t kBinFrom = 8;      // pairs to refine in a view that make binning pay
   struct EyeSample {
     double tx, ty, z;  // tangents across the axis, depth along it (mm)
   };
   std::vector<EyeSample> eye_;  // this view's candidates
   std::vector<std::uint32_t> drawn_;  // per face: the serial of the last view that drew it
   std::vector<Index> suspects_;        // this view's faces that may be slivers
+  std::vector<std::int64_t> unsure_;   // this view's pairs left to the exact test
+  std::vector<std::int32_t> view_bins_, view_fill_;  // bin_view_faces: CSR over kRefineCells² + 1 cells
+  std::vector<Index> view_faces_;
   std::uint32_t view_serial_ = 1;
   std::array<float, kDepthCells * kDepthCells> deepest_;
 };
