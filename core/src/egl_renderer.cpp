@@ -9,7 +9,8 @@
 //   3. One fence and one read-back of those owners; the CPU judges each pair from them
 //      (decide() below), exactly against the owner faces, and sends what they cannot settle to
 //      the exact segment test against the view's triangles. Two sets of buffers alternate, so
-//      the CPU prepares batch k + 1 while batch k rasterises.
+//      that on a GPU the CPU prepares batch k + 1 while batch k rasterises (llvmpipe does most
+//      of a batch's work within the submitting calls: the wait for its fence is near zero).
 #include "egl_renderer.h"
 
 #include <algorithm>
