@@ -5,7 +5,8 @@ target_include_directories(sprayplan_coordinator PUBLIC ${CMAKE_CURRENT_SOURCE_D
 target_link_libraries(sprayplan_coordinator PUBLIC sprayplan::worker sprayplan::core PRIVATE sprayplan::warnings
                       OpenMP::OpenMP_CXX)
 
-add_executable(sprayplan sprayplan_main.cpp plan_options.cpp json_config.cpp progress.cpp dds_commands.cpp)
+add_executable(sprayplan sprayplan_main.cpp plan_options.cpp json_config.cpp progress.cpp dds_commands.cpp
+               calibrate_command.cpp)
 target_link_libraries(sprayplan PRIVATE sprayplan::coordinator sprayplan::dds sprayplan::worker sprayplan::core
                       sprayplan::warnings
                       CLI11::CLI11 nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)

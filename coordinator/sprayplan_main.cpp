@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "calibrate_command.h"
 #include "dds_commands.h"
 #include "dds_transport.h"
 #include "json_config.h"
@@ -97,6 +98,10 @@ int run(int argc, char** argv) {
   CLI::App* coord = nullptr;
   add_coordinator_command(app, coord_args, workpiece, out_dir, config, &coord);
 
+  CalibrateArguments calibrate_args;
+  CLI::App* calibrate = nullptr;
+  add_calibrate_command(app, calibrate_args, &calibrate);
+
   ShapeOptions shape_opt;
   CLI::App* gen = app.add_subcommand("generate", "write one of the procedural workpieces");
   gen->add_option("shape", shape,
@@ -146,6 +151,7 @@ int run(int argc, char** argv) {
   }
 
   if (worker->parsed()) return run_worker(worker_args);
+  if (calibrate->parsed()) return run_calibrate(calibrate_args, joined(argc, argv));
 
   const bool is_plan = plan->parsed(), is_coord = coord->parsed();
   PlanArguments& args = is_plan ? plan_args : is_coord ? coord_args.plan : eval_args;

@@ -65,7 +65,8 @@ double interpolate_at(const std::vector<double>& x, const std::vector<double>& y
   return y[k] + fr * (y[i] - y[k]);
 }
 
-/// 2π ∫ H sin θ dθ for a piecewise-linear H on an even grid over [0, γ], exactly.
+}  // namespace
+
 double integrate_profile(const std::vector<double>& h, double gamma) {
   const int k = static_cast<int>(h.size()) - 1;
   const double dt = gamma / k;
@@ -80,8 +81,6 @@ double integrate_profile(const std::vector<double>& h, double gamma) {
   }
   return 2 * std::numbers::pi * sum;
 }
-
-}  // namespace
 
 bool DepositionOptions::validate(std::string* error) const {
   std::ostringstream why;

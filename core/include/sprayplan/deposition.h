@@ -25,6 +25,9 @@ struct DepositionOptions {
   /// H is zero beyond the file's last angle, ζ is held at its end values.
   std::string profile_csv;
   std::string efficiency_csv;
+  /// Where Q came from, for report.json: "default", "--flow-rate", "process settings" or
+  /// "calibration FILE".
+  std::string flow_source = "default";
 
   bool validate(std::string* error) const;
 };
@@ -141,5 +144,9 @@ class DepositionModel {
   std::vector<double> zeta_;  // 91 values over [0°, 90°]
   double inv_h_step_, inv_zeta_step_;
 };
+
+/// 2π ∫₀^γ H(θ) sin θ dθ, exactly, for H piecewise linear on an even grid over [0, γ] (γ in
+/// radians): the normalisation of SPEC §2 (a calibration's Q is this integral of Q·H).
+double integrate_profile(const std::vector<double>& h, double gamma_rad);
 
 }  // namespace sprayplan
