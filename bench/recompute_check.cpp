@@ -46,6 +46,7 @@
 #include <string>
 #include <vector>
 
+#include "sprayplan/masks.h"
 #include "sprayplan/mesh_io.h"
 
 namespace {
@@ -414,6 +415,14 @@ int run(int argc, char** argv) {
   lo.flip = par.value("flip", false);
   lo.unit_scale = unit_scale_override > 0 ? unit_scale_override : par.value("unit_scale", 1.0);
   Mesh mesh = sprayplan::load_mesh(mesh_path, lo);
+  // Which surface is masked is an input, not the model: the shared reader and rule decide it
+  // (a PLY 'mask' property, or the run's --mask mesh); its deposit is recomputed here.
+  const std::string mask_mesh = par.value("mask_mesh", std::string());
+  if (!mask_mesh.empty()) {
+    sprayplan::MeshLoadOptions ml;
+    ml.unit_scale = lo.unit_scale;
+    sprayplan::mask_from_mesh(mesh, sprayplan::load_mesh(mask_mesh, ml), par.value("mask_mesh_distance_mm", 0.5));
+  }
 
   // (d) Faces the run turned round.
   long flipped = 0;
@@ -522,6 +531,12 @@ int run(int argc, char** argv) {
   // (a) The samples.
   const Csv scsv = read_csv(dir + "/samples.csv", {"x", "y", "z", "nx", "ny", "nz", "target_mm", "thickness_mm"});
   const size_t n_samples = scsv.rows.size();
+  // Masked samples (target 0) are compared against the mean coated target.
+  double target_sum = 0;
+  long coated_count = 0;
+  for (size_t s = 0; s < n_samples; ++s)
+    if (scsv.at(s, "target_mm") > 0) target_sum += scsv.at(s, "target_mm"), ++coated_count;
+  const double reference_target = coated_count > 0 ? target_sum / coated_count : 1.0;
   std::vector<double> sample_diff(n_samples, 0);
   std::vector<char> sample_normal_ok(n_samples, 1), sample_on_surface(n_samples, 1), sample_reach(n_samples, 0);
 #pragma omp parallel for schedule(dynamic, 16)
@@ -545,7 +560,8 @@ int run(int argc, char** argv) {
       }
     }
     const Point r = deposit(p, m, guns, model, grid, stamps[static_cast<size_t>(th)], epochs[static_cast<size_t>(th)]);
-    sample_diff[s] = std::abs(r.thickness - scsv.at(s, "thickness_mm")) / std::max(scsv.at(s, "target_mm"), 1e-12);
+    sample_diff[s] = std::abs(r.thickness - scsv.at(s, "thickness_mm")) /
+                     (scsv.at(s, "target_mm") > 0 ? scsv.at(s, "target_mm") : reference_target);
     sample_reach[s] = r.reachable;
   }
   double max_diff = 0;
@@ -571,6 +587,7 @@ int run(int argc, char** argv) {
     Vector3d p;
     Index face;
     double target;
+    bool masked;
   };
   std::vector<Draw> draws;
   std::uniform_real_distribution<double> unit(0.0, 1.0);
@@ -582,7 +599,13 @@ int run(int argc, char** argv) {
     double a = unit(rng), b = unit(rng);
     if (a + b > 1) a = 1 - a, b = 1 - b;
     const Triangle& t = tris[f];
-    Draw d{t.v0 + a * t.e1 + b * t.e2, static_cast<Index>(f), constant_target};
+    Draw d{t.v0 + a * t.e1 + b * t.e2, static_cast<Index>(f), constant_target, false};
+    if (mesh.has_mask()) {
+      const Index fi = static_cast<Index>(f);
+      d.masked = (1 - a - b) * mesh.vertex_mask[mesh.faces(fi, 0)] + a * mesh.vertex_mask[mesh.faces(fi, 1)] +
+                     b * mesh.vertex_mask[mesh.faces(fi, 2)] >=
+                 0.5;
+    }
     if (mesh.has_target()) {
       const Index fi = static_cast<Index>(f);
       d.target = (1 - a - b) * mesh.vertex_target_mm[mesh.faces(fi, 0)] + a * mesh.vertex_target_mm[mesh.faces(fi, 1)] +
@@ -598,7 +621,8 @@ int run(int argc, char** argv) {
     const Draw& d = draws[static_cast<size_t>(i)];
     const Point r = deposit(d.p, tris[static_cast<size_t>(d.face)].normal, guns, model, grid,
                             stamps[static_cast<size_t>(th)], epochs[static_cast<size_t>(th)]);
-    err[static_cast<size_t>(i)] = (r.thickness - d.target) / d.target;
+    // A masked point keeps its deposit (mm) in err: it has no relative error.
+    err[static_cast<size_t>(i)] = d.masked ? r.thickness : (r.thickness - d.target) / d.target;
     reach[static_cast<size_t>(i)] = r.reachable;
     interior[static_cast<size_t>(i)] = distance_to_segments(d.p, boundary) > footprint;
   }
@@ -615,7 +639,15 @@ int run(int argc, char** argv) {
     std::fclose(f);
   }
   Summary all, reachable, interior_reachable;
+  long masked_points = 0;
+  double masked_sum_um = 0, masked_max_um = 0;
   for (size_t i = 0; i < draws.size(); ++i) {
+    if (draws[i].masked) {
+      ++masked_points;
+      masked_sum_um += 1e3 * err[i];
+      masked_max_um = std::max(masked_max_um, 1e3 * err[i]);
+      continue;
+    }
     all.add(err[i]);
     if (reach[i]) reachable.add(err[i]);
     if (reach[i] && interior[i]) interior_reachable.add(err[i]);
@@ -668,7 +700,11 @@ int run(int argc, char** argv) {
         {"reachable", reachable.to_json()},
         {"interior_reachable", interior_reachable.to_json()},
         {"interior_definition_mm", footprint},
-        {"unreachable_share", draws.empty() ? 0.0 : 1.0 - static_cast<double>(reachable.count) / draws.size()}}},
+        {"unreachable_share", draws.empty() ? 0.0 : 1.0 - static_cast<double>(reachable.count) / std::max<double>(1.0, static_cast<double>(draws.size() - masked_points))}}},
+      {"masked",
+       {{"points", masked_points},
+        {"mean_um", masked_points ? masked_sum_um / masked_points : 0.0},
+        {"max_um", masked_max_um}}},
       {"guns_check",
        {{"crossing_part", crossing},
         {"crossing_first_rows", crossing_ids},
@@ -694,7 +730,10 @@ int run(int argc, char** argv) {
   std::printf("dense: reachable: mean %.3f %%, max %.3f %%; interior reachable (> %.2f mm from the boundary): mean %.3f %%, max %.3f %%\n",
               100 * reachable.mean, 100 * reachable.max, footprint, 100 * interior_reachable.mean, 100 * interior_reachable.max);
   std::printf("dense: unreachable share %.3f %%\n",
-              draws.empty() ? 0.0 : 100 * (1.0 - static_cast<double>(reachable.count) / draws.size()));
+              draws.empty() ? 0.0 : 100 * (1.0 - static_cast<double>(reachable.count) / std::max<double>(1.0, static_cast<double>(draws.size() - masked_points))));
+  if (masked_points > 0)
+    std::printf("dense: masked %ld points, deposit mean %.3g um, max %.3g um\n", masked_points, masked_sum_um / masked_points,
+                masked_max_um);
   std::printf("guns: crossing the part %ld\n", crossing);
   if (has_clearance) std::printf("guns: within the clearance (%.3g mm) of the mesh %ld\n", clearance, too_close);
   else std::printf("guns: within the clearance: - (no parameters.clearance_mm)\n");

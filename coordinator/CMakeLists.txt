@@ -6,7 +6,7 @@ target_link_libraries(sprayplan_coordinator PUBLIC sprayplan::worker sprayplan::
                       OpenMP::OpenMP_CXX)
 
 add_executable(sprayplan sprayplan_main.cpp plan_options.cpp json_config.cpp progress.cpp dds_commands.cpp
-               calibrate_command.cpp)
+               calibrate_command.cpp process_options.cpp)
 target_link_libraries(sprayplan PRIVATE sprayplan::coordinator sprayplan::dds sprayplan::worker sprayplan::core
                       sprayplan::warnings
                       CLI11::CLI11 nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)

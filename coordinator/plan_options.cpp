@@ -75,6 +75,7 @@ void add_model_options(CLI::App& app, PlanArguments& a) {
   app.add_option("--turk-iterations", p.turk_iterations, "repulsion rounds of Turk's point distribution")->capture_default_str();
   app.add_option("--threads", a.threads, "OpenMP threads (0: all cores)")->capture_default_str();
   app.add_flag("-q,--quiet", a.quiet, "no progress display");
+  add_process_options(app, p, a.process);
 }
 
 void add_solver_options(CLI::App& app, PlanArguments& a) {
@@ -88,7 +89,7 @@ void add_solver_options(CLI::App& app, PlanArguments& a) {
   app.add_option("--max-iterations", p.max_iterations, "iteration limit per solve (default: descent 500, lbfgsb 200)");
   app.add_option("--wls-rounds", p.wls_rounds, "weighted least squares rounds on the finest level")->capture_default_str();
   app.add_option("--wls-iterations", p.wls_max_iterations, "iteration limit per weighted round")->capture_default_str();
-  app.add_option("--tolerance", p.relative_decrease,
+  app.add_option("--relative-decrease", p.relative_decrease,
                  "stop when Z fell by less than this (relative) over 10 iterations; default: descent 1e-7, lbfgsb 1e-5");
   app.add_option("--extend-boundary", p.extend_boundary_mm,
                  "width (mm) of the virtual strip beyond the boundary that carries guns; 0: none; default: the "
@@ -124,6 +125,7 @@ void finalise(PlanArguments& a) {
                       " both convert the file's lengths: give one (--units " + a.plan.units + " is --unit-scale " +
                       number_text(*factor) + ")");
   a.plan.unit_scale *= *factor;
+  finalise_process(a.plan, a.process);
   std::string why;
   if (!a.plan.validate(&why)) throw usage_error(why);
 }

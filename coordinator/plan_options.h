@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
+#include "process_options.h"
 #include "sprayplan/planner.h"
 
 namespace sprayplan::cli {
@@ -17,6 +18,7 @@ struct PlanArguments {
   int overlap = 3;  // patch overlap in visibility hops
   int global_iterations = 20;  // the reconciling descent over all guns
   bool quiet = false;
+  ProcessArguments process;
 };
 
 /// Deposition, distance and sampling options (shared by plan and evaluate).

@@ -165,6 +165,10 @@ int run(int argc, char** argv) {
   Mesh mesh = load_workpiece(workpiece, args.plan, info.load, args.quiet);
   const ProgressFn report = [&](const ProgressEvent& e) { progress(e); };
   PlanResult result;
+  // Workers take targets > 0 only and no mask tolerance yet: masks are a local run's.
+  if ((is_coord || args.workers > 0 || args.patches > 1) && (mesh.has_mask() || !args.plan.mask.mesh_path.empty()))
+    throw usage_error("masks (--mask or a PLY 'mask' property) are not supported in distributed runs yet: plan without "
+                      "--workers/--patches");
   if (is_coord) {
     dist::DdsOptions dds;
     dds.domain_id = coord_args.domain;

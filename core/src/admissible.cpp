@@ -6,6 +6,7 @@
 #include <utility>
 #include <sstream>
 
+#include "sprayplan/keep_out.h"
 #include "sprayplan/stopwatch.h"
 #include "sprayplan/surface_query.h"
 
@@ -51,7 +52,8 @@ std::pair<double, double> interval_along(const SurfaceQuery& query, const Eigen:
   const double c = o.clearance_mm;
   // Float coordinates are exact to about 6e-8 of their magnitude: a self-hit lies nearer.
   const double t_near = off_surface ? 0.0 : std::max(o.start_offset_mm, 4e-7 * b.cwiseAbs().maxCoeff());
-  const double free = query.first_hit(b, nj, t_near, o.distance_max_mm + c + 1);
+  double free = query.first_hit(b, nj, t_near, o.distance_max_mm + c + 1);
+  if (o.keep_out) free = std::min(free, o.keep_out->entry(b, nj, o.distance_max_mm + c + 1));
   const double top = std::min(o.distance_max_mm, free - c);
   double best_lo = o.distance_min_mm, best_hi = o.distance_min_mm - 1;  // empty
   if (top >= o.distance_min_mm) {

@@ -17,7 +17,8 @@ namespace {
 double max_rel_error(const Eigen::VectorXd& a, const Eigen::VectorXd& s, const std::vector<std::uint8_t>& reach) {
   double m = 0;
   for (Index i = 0; i < a.size(); ++i)
-    if (static_cast<size_t>(i) >= reach.size() || reach[static_cast<size_t>(i)]) m = std::max(m, std::abs(a[i] - s[i]) / s[i]);
+    if ((static_cast<size_t>(i) >= reach.size() || reach[static_cast<size_t>(i)]) && s[i] > 0)
+      m = std::max(m, std::abs(a[i] - s[i]) / s[i]);
   return m;
 }
 
@@ -88,6 +89,10 @@ WlsOutcome weighted_rounds(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& 
     const double mean = active ? sum / active : 0.0;
     if (!(mean > 0)) break;  // already exact
     raw = raw.cwiseMax(opt.wls_weight_min * mean).cwiseMin(opt.wls_weight_max * mean);
+    // Masked samples (target 0) keep their weight: their deposit is small by design, and
+    // reweighting by it would loosen the mask round after round.
+    for (Index i = 0; i < raw.size(); ++i)
+      if (!(S[i] > 0)) raw[i] = w[i] > 0 ? mean : 0.0;
     for (Index i = 0; i < raw.size(); ++i)
       if (!reach[static_cast<size_t>(i)]) raw[i] = 0;
     w = raw * (static_cast<double>(active) / raw.sum());

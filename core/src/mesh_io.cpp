@@ -366,6 +366,10 @@ Mesh process(RawMesh& raw, const MeshLoadOptions& options, MeshLoadReport& repor
                         "; a target thickness must be a finite number > 0");
     }
   }
+  for (std::size_t v = 0; v < raw.mask.size(); ++v)
+    if (!(raw.mask[v] >= 0 && raw.mask[v] <= 1))
+      throw ReadFailure("vertex " + std::to_string(v) + " has mask " + format_double(raw.mask[v]) +
+                        "; a mask is 1 (bare) or 0 (coated)");
   for (const Index i : raw.triangles) {
     if (i < 0 || static_cast<std::size_t>(i) >= nv) throw ReadFailure("a triangle refers to vertex " + std::to_string(i) + ", which does not exist");
   }
@@ -449,6 +453,14 @@ Mesh process(RawMesh& raw, const MeshLoadOptions& options, MeshLoadReport& repor
     }
   }
   if (has_target) mesh.vertex_target_mm.array() /= merged.array();
+  if (!raw.mask.empty()) {
+    // A welded vertex is bare when any of its copies is: a mask errs towards bare.
+    mesh.vertex_mask = Eigen::VectorXd::Zero(n_final);
+    for (std::size_t v = 0; v < nv; ++v) {
+      const Index id = final_id[static_cast<std::size_t>(welded_id[v])];
+      if (id >= 0) mesh.vertex_mask[id] = std::max(mesh.vertex_mask[id], raw.mask[v]);
+    }
+  }
   mesh.faces.resize(static_cast<Index>(kept.size()), 3);
   for (std::size_t t = 0; t < kept.size(); ++t) {
     for (int k = 0; k < 3; ++k) mesh.faces(static_cast<Index>(t), k) = final_id[static_cast<std::size_t>(kept[t][k])];

@@ -15,6 +15,7 @@ namespace sprayplan::io {
 struct RawMesh {
   std::vector<double> xyz;        // 3 a vertex, file units
   std::vector<double> target_mm;  // empty, or one a vertex
+  std::vector<double> mask;       // empty, or one a vertex: 1 masked (bare), 0 coated
   std::vector<Index> triangles;   // 3 a triangle; readers check the range themselves
   Index short_faces = 0;          // faces of fewer than three vertices: dropped as degenerate
   // Whether vertex i is the file's vertex i, so messages can name it; assimp renumbers.

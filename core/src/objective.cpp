@@ -1,5 +1,6 @@
 #include "sprayplan/objective.h"
 
+#include <cmath>
 #include <sstream>
 
 namespace sprayplan {
@@ -9,6 +10,10 @@ bool ObjectiveOptions::validate(std::string* error) const {
   if (!(cd >= 0) || !std::isfinite(cd)) why << "cd must be a finite number >= 0, got " << cd;
   else if (!(ct >= 0) || !std::isfinite(ct)) why << "ct must be a finite number >= 0, got " << ct;
   else if (neighbours < 1 || neighbours > 64) why << "neighbours must lie in [1, 64], got " << neighbours;
+  else if (!(mask_tolerance_mm > 0) || !std::isfinite(mask_tolerance_mm))
+    why << "mask_tolerance_mm must be a positive number of mm, got " << mask_tolerance_mm;
+  else if (!(mask_equivalent_error > 0) || !std::isfinite(mask_equivalent_error))
+    why << "mask_equivalent_error must be a positive fraction, got " << mask_equivalent_error;
   if (why.str().empty()) return true;
   if (error) *error = why.str();
   return false;
@@ -24,10 +29,18 @@ Objective::Objective(const DepositionModel& model, const Points& sp, const Point
       target_(std::move(target)),
       pairs_(std::move(pairs)) {
   const Index m = num_samples(), n = num_guns();
-  weight_ = Eigen::VectorXd::Ones(m);
   background_ = Eigen::VectorXd::Zero(m);
   by_sample_ = transpose(pairs_, m);
-  s_mean_ = m > 0 ? target_.mean() : 1.0;
+  double positive = 0;
+  Index coated = 0;
+  for (Index i = 0; i < m; ++i)
+    if (target_[i] > 0) positive += target_[i], ++coated;
+  s_mean_ = coated > 0 ? positive / coated : 1.0;
+  const double mask_weight = std::pow(opt.mask_equivalent_error * s_mean_ / opt.mask_tolerance_mm, 2);
+  importance_ = Eigen::VectorXd::Ones(m);
+  for (Index i = 0; i < m; ++i)
+    if (!(target_[i] > 0)) importance_[i] = mask_weight;
+  set_weights(Eigen::VectorXd::Ones(m));
   nb_ = nearest_others(base_, opt.neighbours);
   const int k = nb_.k;
   c_d0_.assign(static_cast<size_t>(n), 0.0);
@@ -61,7 +74,10 @@ Objective::Objective(const DepositionModel& model, const Points& sp, const Point
   }
 }
 
-void Objective::set_weights(Eigen::VectorXd w) { weight_ = std::move(w); }
+void Objective::set_weights(Eigen::VectorXd w) {
+  weight_ = std::move(w);
+  effective_ = weight_.cwiseProduct(importance_);
+}
 void Objective::set_background(Eigen::VectorXd b) { background_ = std::move(b); }
 
 void Objective::hold_means(const Eigen::VectorXd& d, const Eigen::VectorXd& t) {
@@ -106,7 +122,7 @@ double Objective::data_term(const Eigen::VectorXd& a) const {
   double s = 0;
   for (Index i = 0; i < m; ++i) {
     const double r = (target_[i] - a[i]) / s_mean_;
-    s += weight_[i] * r * r;
+    s += effective_[i] * r * r;
   }
   return s / m;
 }
@@ -171,7 +187,7 @@ Objective::Terms Objective::evaluate(const Eigen::VectorXd& d, const Eigen::Vect
     gt->setZero(n);
     const double scale = m > 0 ? 2.0 * model_.flow_rate() / (m * s_mean_ * s_mean_) : 0.0;
     Eigen::VectorXd r(m);
-    for (Index i = 0; i < m; ++i) r[i] = scale * weight_[i] * (a[i] - target_[i]);
+    for (Index i = 0; i < m; ++i) r[i] = scale * effective_[i] * (a[i] - target_[i]);
     if (m_k) m_k->assign(static_cast<size_t>(n), 0);
 #pragma omp parallel for schedule(dynamic, 64)
     for (Index j = 0; j < n; ++j) {
@@ -204,7 +220,7 @@ void Objective::curvature_diagonal(const Eigen::VectorXd& d, const Eigen::Vector
   for (Index j = 0; j < n; ++j) {
     double sd = 0, st = 0;
     for (std::int64_t p = pairs_.offsets[j]; p < pairs_.offsets[j + 1]; ++p) {
-      const double w = weight_[pairs_.samples[p]];
+      const double w = effective_[pairs_.samples[p]];
       st += w * f_[p] * f_[p];
       sd += w * fp_[p] * fp_[p];
     }
@@ -242,8 +258,8 @@ double Objective::best_common_time(const Eigen::VectorXd& d) const {
   a -= background_;  // the deposit per second of common time
   double num = 0, den = 0;
   for (Index i = 0; i < num_samples(); ++i) {
-    num += weight_[i] * (target_[i] - background_[i]) * a[i];
-    den += weight_[i] * a[i] * a[i];
+    num += effective_[i] * (target_[i] - background_[i]) * a[i];
+    den += effective_[i] * a[i] * a[i];
   }
   return den > 0 ? std::max(0.0, num / den) : 0.0;
 }
@@ -257,8 +273,8 @@ double Objective::best_time_scale(const Eigen::VectorXd& d, const Eigen::VectorX
   if (m == 0) return 1.0;
   double num = 0, den = 0;
   for (Index i = 0; i < m; ++i) {
-    num += weight_[i] * (target_[i] - background_[i]) * a[i];
-    den += weight_[i] * a[i] * a[i];
+    num += effective_[i] * (target_[i] - background_[i]) * a[i];
+    den += effective_[i] * a[i] * a[i];
   }
   const double norm = 1.0 / (m * s_mean_ * s_mean_);
   double zd, zt;

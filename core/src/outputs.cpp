@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "mesh_io_internal.h"
+#include "process_report.h"
 #include "sprayplan/atomic_file.h"
 #include "sprayplan/error.h"
 
@@ -42,8 +43,9 @@ void write_samples_csv(const std::string& path, const EvaluatedPoints& e, const 
   AtomicFile out(path);
   std::FILE* f = out.file();
   const bool patches = !dist.sample_patch.empty();
-  std::fprintf(f, "id,x,y,z,nx,ny,nz,target_mm,thickness_mm,rel_error,interior,boundary_distance_mm,reachable%s\n",
-               patches ? ",patch,seam_band" : "");
+  const bool masks = std::find(e.masked.begin(), e.masked.end(), 1) != e.masked.end();
+  std::fprintf(f, "id,x,y,z,nx,ny,nz,target_mm,thickness_mm,rel_error,interior,boundary_distance_mm,reachable%s%s\n",
+               patches ? ",patch,seam_band" : "", masks ? ",masked" : "");
   for (Index i = 0; i < e.points.size(); ++i) {
     const auto& p = e.points.position;
     const auto& n = e.points.normal;
@@ -53,6 +55,7 @@ void write_samples_csv(const std::string& path, const EvaluatedPoints& e, const 
     if (std::isfinite(bd)) std::fprintf(f, "%.17g", bd);  // empty: farther than R (interior), not computed
     std::fprintf(f, ",%d", static_cast<size_t>(i) < e.reachable.size() ? e.reachable[i] : 1);
     if (patches) std::fprintf(f, ",%d,%d", dist.sample_patch[i], dist.sample_seam_band[i]);
+    if (masks) std::fprintf(f, ",%d", e.masked[static_cast<size_t>(i)]);
     std::fprintf(f, "\n");
   }
   out.commit();
@@ -293,7 +296,8 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
        "degrees of the tables below"},
       {"profile", {{"theta_deg", m.profile_theta_deg()}, {"h_per_sr", m.profile_h_per_sr()}}},
       {"efficiency", {{"impact_deg", m.efficiency_impact_deg()}, {"zeta", m.efficiency_zeta()}}},
-      {"profile_integral", m.profile_integral()}};
+      {"profile_integral", m.profile_integral()},
+      {"flow_rate_source", flow_rate_source_json(r.options, m.flow_rate())}};
   rep["visibility"] = {{"backend", r.visibility_backend},
                        {"description", r.visibility_description},
                        {"hit_tolerance_mm", VisibilityOptions{}.hit_tolerance_mm},
@@ -413,6 +417,9 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
   rep["solver"] = {{"levels", levels}, {"wls_rounds", wls}, {"kept_wls_round", r.hierarchy.kept_round},
                    {"pair_evaluations", r.hierarchy.pair_evaluations}};
   rep["parameters"] = parameters_json(r.options);
+  add_process_parameters(rep["parameters"], r.options);
+  rep["quality"] = quality_json(r);
+  if (r.mesh.has_mask()) rep["masks"] = masks_json(r);
   if (r.distribution.patches > 0) {
     const DistributionReport& dr = r.distribution;
     json patches = json::array();

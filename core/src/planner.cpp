@@ -10,6 +10,8 @@
 #include "sprayplan/budget.h"
 #include "sprayplan/creases.h"
 #include "sprayplan/error.h"
+#include "sprayplan/keep_out.h"
+#include "sprayplan/mesh_io.h"
 #include "sprayplan/random.h"
 #include "sprayplan/surface_query.h"
 #include "sprayplan/visibility_egl.h"
@@ -53,6 +55,9 @@ EvaluatedPoints make_point_set(const PlanResult& r, double spacing, std::uint64_
   t.iterations = iterations;
   e.points = distribute_points(r.mesh, r.topology, t);
   e.target_mm = targets_at(r.mesh, e.points, r.options.target_mm);
+  e.masked = masked_points(r.mesh, e.points);
+  for (Index i = 0; i < e.points.size(); ++i)
+    if (e.masked[static_cast<size_t>(i)]) e.target_mm[i] = 0;  // bare: the objective weighs its deposit
   const double radius = r.options.footprint_radius_mm();
   e.boundary_distance_mm = boundary_distance(r.mesh, r.topology, e.points.position, radius);
   e.interior = interior_mask(e.boundary_distance_mm, radius);
@@ -74,16 +79,29 @@ void evaluate_points(PlanResult& r, EvaluatedPoints& e, OcclusionBackend& backen
   const Index m = e.points.size();
   e.reachable.assign(static_cast<size_t>(m), 0);
   for (Index i : pairs.samples) e.reachable[static_cast<size_t>(i)] = 1;
-  e.unreachable = static_cast<Index>(std::count(e.reachable.begin(), e.reachable.end(), 0));
+  // Masked surface is judged by its deposit alone (MaskDeposit): it needs no gun.
+  std::vector<std::uint8_t> coated = e.reachable;
+  for (Index i = 0; i < m; ++i) coated[i] = e.reachable[i] && !e.masked[i];
+  e.unreachable = 0;
+  for (Index i = 0; i < m; ++i) e.unreachable += !e.reachable[i] && !e.masked[i];
   std::vector<std::uint8_t> inner(static_cast<size_t>(m));
-  for (Index i = 0; i < m; ++i) inner[i] = e.interior[i] && e.reachable[i];
-  e.all = error_stats(e.rel_error, e.reachable);
+  for (Index i = 0; i < m; ++i) inner[i] = e.interior[i] && coated[i];
+  e.all = error_stats(e.rel_error, coated);
+  const double area_per_point = m > 0 ? r.surface_area_mm2 / m : 0.0;
+  e.band = tolerance_band(e.thickness_mm, e.target_mm, coated, r.options.tolerance_pct, area_per_point);
+  e.mask = mask_deposit(e.thickness_mm, e.masked, r.options.mask.tolerance_um, area_per_point);
   e.inner = error_stats(e.rel_error, inner);
   const double radius = r.options.footprint_radius_mm();
   const Eigen::VectorXd to_crease = edge_distance(r.mesh, r.creases, e.points.position, radius);
   std::vector<std::uint8_t> away(static_cast<size_t>(m));
-  for (Index i = 0; i < m; ++i) away[i] = e.reachable[i] && to_crease[i] > radius;
+  for (Index i = 0; i < m; ++i) away[i] = coated[i] && to_crease[i] > radius;
   e.away_from_creases = error_stats(e.rel_error, away);
+  if (r.mesh.has_mask()) {
+    const double band = r.options.mask_band_mm();
+    const Eigen::VectorXd to_rim = edge_distance(r.mesh, mask_rim_edges(r.mesh, r.topology), e.points.position, band);
+    for (Index i = 0; i < m; ++i) away[i] = coated[i] && to_rim[i] > band;
+    e.beyond_mask_band = error_stats(e.rel_error, away);
+  }
 }
 
 std::string percent(double fraction) {
@@ -190,6 +208,11 @@ PlanResult start(Mesh mesh, const PlanOptions& o) {
   r.topology = build_topology(r.mesh);
   r.creases = crease_edges(r.mesh, r.topology, o.crease_angle_deg);
   r.surface_area_mm2 = surface_area(r.mesh);
+  if (!o.mask.mesh_path.empty()) {
+    MeshLoadOptions lo;
+    lo.unit_scale = o.unit_scale;
+    mask_from_mesh(r.mesh, load_mesh(o.mask.mesh_path, lo), o.mask.mesh_distance_mm);
+  }
   r.warnings = check_budget(r.mesh, r.topology, o).warnings;  // refuses what cannot work, before it is allocated
   r.model = std::make_shared<const DepositionModel>(o.deposition);
   return r;
@@ -235,6 +258,14 @@ bool PlanOptions::validate(std::string* error) const {
     why << "max_tilt_deg must lie in [0, 80] degrees, got " << max_tilt_deg;
   } else if (!(warn_above_pct >= 0) || !std::isfinite(warn_above_pct)) {
     why << "warn_above_pct must be a finite percentage >= 0, got " << warn_above_pct;
+  } else if (!process.validate(&inner)) {
+    why << "process." << inner;
+  } else if (!mask.validate(&inner)) {
+    why << "mask." << inner;
+  } else if (!(tolerance_pct > 0 && tolerance_pct < 100)) {
+    why << "tolerance_pct must lie in (0, 100) percent, got " << tolerance_pct;
+  } else if (!(density_g_per_cm3 >= 0 && density_g_per_cm3 < 100)) {
+    why << "density_g_per_cm3 must lie in [0, 100) g/cm³ (0: no grams), got " << density_g_per_cm3;
   } else if (!(crease_angle_deg > 0 && crease_angle_deg <= 180)) {
     why << "crease_angle_deg must lie in (0, 180] degrees (180: no creases), got " << crease_angle_deg;
   } else if (!std::isfinite(extend_boundary_mm) || extend_boundary_mm > 10 * footprint_radius_mm()) {
@@ -271,12 +302,17 @@ double PlanOptions::footprint_radius_mm() const {
   return 0.5 * (distance_min_mm + distance_max_mm) * std::tan(deposition.opening_angle_deg * std::numbers::pi / 180);
 }
 
+double PlanOptions::mask_band_mm() const {
+  return 2 * distance_max_mm * std::tan(deposition.opening_angle_deg * std::numbers::pi / 180);
+}
+
 HierarchyOptions PlanOptions::hierarchy() const {
   HierarchyOptions h;
   h.distance_min_mm = distance_min_mm;
   h.distance_max_mm = distance_max_mm;
   h.objective.cd = cd;
   h.objective.ct = ct;
+  h.objective.mask_tolerance_mm = 1e-3 * mask.tolerance_um;
   h.solver.kind = solver;
   h.solver.max_iterations = max_iterations >= 0 ? max_iterations : default_max_iterations(solver);
   h.solver.relative_decrease = relative_decrease >= 0 ? relative_decrease : default_relative_decrease(solver);
@@ -298,8 +334,9 @@ std::unique_ptr<OcclusionBackend> make_occlusion_backend(const std::string& name
 
 namespace {
 
-AdmissibilityOptions admissibility_options(const PlanOptions& o) {
+AdmissibilityOptions admissibility_options(const PlanOptions& o, const KeepOut* keep_out) {
   AdmissibilityOptions a;
+  a.keep_out = keep_out;
   a.distance_min_mm = o.distance_min_mm;
   a.distance_max_mm = o.distance_max_mm;
   a.clearance_mm = o.clearance_mm;
@@ -310,7 +347,8 @@ AdmissibilityOptions admissibility_options(const PlanOptions& o) {
 void restrict_to_admissible(std::vector<GunLevel>& levels, const Mesh& mesh, const PlanOptions& o,
                             std::vector<AdmissibilitySummary>& summaries) {
   const SurfaceQuery query(mesh);
-  const AdmissibilityOptions a = admissibility_options(o);
+  const KeepOut keep_out = o.keep_out.empty() ? KeepOut() : KeepOut::load(o.keep_out, o.unit_scale);
+  const AdmissibilityOptions a = admissibility_options(o, &keep_out);
   summaries.clear();
   for (GunLevel& level : levels) {
     if (level.size() == 0) continue;
@@ -361,6 +399,11 @@ PlanSetup prepare_plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progre
     if (o.crease_guns)
       for (GunLevel& level : setup.levels)
         if (level.size() > 0) add_crease_guns(r.mesh, r.topology, o.crease_angle_deg, level);
+    for (GunLevel& level : setup.levels) {
+      const Index placed = level.size();
+      level = level.select(guns_off_mask(r.mesh, level));
+      r.guns_on_mask = placed - level.size();  // the finest level's, the last
+    }
   }
   notice(progress, "admissible guns");
   {
@@ -430,9 +473,10 @@ PlanResult evaluate(Mesh mesh, GunState guns, std::vector<std::uint8_t> on_strip
     Timer timer{r, "admissibility"};
     // A given gun set is simulated as it stands; where it stands is checked all the same.
     const SurfaceQuery query(r.mesh);
+    const KeepOut keep_out = o.keep_out.empty() ? KeepOut() : KeepOut::load(o.keep_out, o.unit_scale);
     AdmissibilitySummary sum;
-    const DistanceIntervals own = admissible_intervals(query, r.guns.base, r.guns.direction, admissibility_options(o), &sum,
-                                                          &r.on_strip);
+    const DistanceIntervals own = admissible_intervals(query, r.guns.base, r.guns.direction,
+                                                       admissibility_options(o, &keep_out), &sum, &r.on_strip);
     Index outside = 0;
     for (Index j = 0; j < r.guns.size(); ++j) {
       const double d = r.guns.distance_mm[j];

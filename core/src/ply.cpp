@@ -290,12 +290,12 @@ RawMesh read_body(const Header& h, Source& src) {
     throw ReadFailure("PLY file has too many vertices (" + std::to_string(vertex->count) + ")");
   const auto nv = static_cast<Index>(vertex->count);
 
-  // Slots of the vertex properties we keep: 0..2 = x, y, z, 3 = target_mm, -1 = skipped.
+  // Slots of the vertex properties we keep: 0..2 = x, y, z, 3 = target_mm, 4 = mask, -1 = skipped.
   std::vector<int> slot(vertex->props.size(), -1);
-  bool has_target = false;
+  bool has_target = false, has_mask = false;
   {
-    const char* names[4] = {"x", "y", "z", "target_mm"};
-    for (int s = 0; s < 4; ++s) {
+    const char* names[5] = {"x", "y", "z", "target_mm", "mask"};
+    for (int s = 0; s < 5; ++s) {
       bool found = false;
       for (std::size_t k = 0; k < vertex->props.size(); ++k) {
         if (vertex->props[k].name != names[s]) continue;
@@ -306,6 +306,7 @@ RawMesh read_body(const Header& h, Source& src) {
       }
       if (s < 3 && !found) throw ReadFailure(std::string("PLY vertex element has no property '") + names[s] + "'");
       if (s == 3) has_target = found;
+      if (s == 4) has_mask = found;
     }
   }
   int index_prop = -1;
@@ -325,6 +326,7 @@ RawMesh read_body(const Header& h, Source& src) {
   const std::uint64_t room = src.remaining() / 2 + 1;
   raw.xyz.reserve(3 * std::min<std::uint64_t>(vertex->count, room));
   if (has_target) raw.target_mm.reserve(std::min<std::uint64_t>(vertex->count, room));
+  if (has_mask) raw.mask.reserve(std::min<std::uint64_t>(vertex->count, room));
   if (face) raw.triangles.reserve(3 * std::min<std::uint64_t>(face->count, room));
 
   std::vector<double> poly;
@@ -340,7 +342,7 @@ RawMesh read_body(const Header& h, Source& src) {
     std::uint64_t i = 0;
     try {
       for (; i < e.count; ++i) {
-        double v[4] = {0, 0, 0, 0};
+        double v[5] = {0, 0, 0, 0, 0};
         for (std::size_t k = 0; k < e.props.size(); ++k) {
           const Property& p = e.props[k];
           if (p.list) {
@@ -364,6 +366,7 @@ RawMesh read_body(const Header& h, Source& src) {
         if (is_vertex) {
           raw.xyz.insert(raw.xyz.end(), v, v + 3);
           if (has_target) raw.target_mm.push_back(v[3]);
+          if (has_mask) raw.mask.push_back(v[4]);
         } else if (is_face) {
           for (const double x : poly) {
             if (!(x >= 0 && x < nv) || x != std::floor(x)) {
@@ -456,6 +459,7 @@ void write_ply(const std::string& path, const Mesh& mesh, const std::vector<PlyV
     }
   }
   if (mesh.has_target() && !taken.count("target_mm")) all.push_back({"target_mm", &mesh.vertex_target_mm});
+  if (mesh.has_mask() && !taken.count("mask")) all.push_back({"mask", &mesh.vertex_mask});
   if (options.colors && options.colors->rows() != nv)
     throw std::invalid_argument("write_ply: colours do not have one row per vertex");
 

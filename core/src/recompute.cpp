@@ -35,6 +35,12 @@ RecomputeSummary recompute_check(const SurfaceQuery& query, const DepositionMode
   const double gamma = model.opening_angle_deg();
   const Points g = guns.positions();
   std::vector<double> diff(static_cast<size_t>(count));
+  // Masked samples (target 0) are measured against the mean coated target instead.
+  double positive = 0;
+  Index coated = 0;
+  for (Index i = 0; i < m; ++i)
+    if (target[i] > 0) positive += target[i], ++coated;
+  const double reference = coated > 0 ? positive / coated : 1.0;
 #pragma omp parallel for schedule(dynamic, 4)
   for (Index q = 0; q < count; ++q) {
     const Index i = static_cast<Index>((static_cast<std::int64_t>(q) * m) / count);
@@ -55,7 +61,7 @@ RecomputeSummary recompute_check(const SurfaceQuery& query, const DepositionMode
       a += guns.time_s[j] * cos_imp * table(th, h, theta) * table(imp, zeta, impact) / (len * len);
     }
     a *= model.flow_rate();
-    diff[static_cast<size_t>(q)] = std::abs(a - thickness[i]) / target[i];
+    diff[static_cast<size_t>(q)] = std::abs(a - thickness[i]) / (target[i] > 0 ? target[i] : reference);
   }
   s.points = count;
   for (Index q = 0; q < count; ++q)

@@ -9,7 +9,7 @@
 namespace sprayplan {
 
 Eigen::VectorXd relative_errors(const Eigen::VectorXd& a, const Eigen::VectorXd& s) {
-  return ((a - s).array() / s.array()).matrix();
+  return (s.array() > 0).select((a - s).array() / s.array(), 0.0).matrix();
 }
 
 ErrorStats error_stats(const Eigen::VectorXd& e, const std::vector<std::uint8_t>& mask) {

@@ -21,6 +21,7 @@
 namespace sprayplan {
 
 class SurfaceQuery;
+class KeepOut;
 
 /// Per-gun distance intervals; empty vectors mean [d_min, d_max] for every gun.
 struct DistanceIntervals {
@@ -47,6 +48,9 @@ struct AdmissibilityOptions {
   /// to this angle (in rings of 15°, eight azimuths each) are tried, and the one with the
   /// longest interval wins (the least tilt on ties). 0: dropped straight away.
   double max_tilt_deg = 45;
+  /// Keep-out volumes (keep_out.h), or null: the segment from b_j to the gun may not enter
+  /// one, and the gun keeps the clearance from its entry, as from the workpiece's.
+  const KeepOut* keep_out = nullptr;
 
   bool validate(std::string* error) const;
 };

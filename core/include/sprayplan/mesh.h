@@ -21,10 +21,12 @@ struct Mesh {
   Points vertices;                   // #V × 3, mm
   Triangles faces;                   // #F × 3
   Eigen::VectorXd vertex_target_mm;  // #V target thickness (PLY property `target_mm`), or empty
+  Eigen::VectorXd vertex_mask;       // #V, 1 on surface that must stay bare (PLY `mask`), or empty
 
   Index num_vertices() const { return static_cast<Index>(vertices.rows()); }
   Index num_faces() const { return static_cast<Index>(faces.rows()); }
   bool has_target() const { return vertex_target_mm.size() == vertices.rows() && vertices.rows() > 0; }
+  bool has_mask() const { return vertex_mask.size() == vertices.rows() && vertices.rows() > 0; }
   Eigen::Vector3d corner(Index f, int k) const { return vertices.row(faces(f, k)).transpose(); }
 };
 

@@ -3,7 +3,10 @@
 //   Z = Z_e + C_d·Z_d + C_t·Z_t,
 //   Z_e = (1/M) Σ_i w_i ((S_i − A_i)/S_mean)²,  A_i = B_i + Q Σ_j f_ij(d_j) t_j,
 //   Z_d = (1/N) Σ_j ((d_j − d_j,int)/d_mean)²,   Z_t = (1/N) Σ_j ((t_j − t_j,int)/t_mean)²,
-// with t_j,int = Σ_k w_jk t_k and d_j,int = (Σ_k w_jk g_k − b_j)·n_j over the k = 6 nearest
+// S_mean is the mean of the positive targets. A sample with target 0 is masked (masks.h): its
+// term is weighed by (e_mask·S_mean/τ)², so that a deposit of the mask tolerance τ costs what a
+// relative error of e_mask costs elsewhere (the relative error is undefined at a zero target).
+// With t_j,int = Σ_k w_jk t_k and d_j,int = (Σ_k w_jk g_k − b_j)·n_j over the k = 6 nearest
 // other guns (Shepard weights), C_d = c_d/gap_mean, C_t = c_t/gap_mean, and d_mean, t_mean held
 // fixed during a descent (hold_means). B_i is a fixed background deposit (zero unless a patch
 // carries the deposit of guns outside it). Both smoothness terms are linear in d and t inside the
@@ -28,6 +31,12 @@ struct ObjectiveOptions {
   double cd = 5;  // c_d: C_d = c_d / gap_mean (1/mm), paper §6
   double ct = 5;  // c_t: C_t = c_t / gap_mean
   int neighbours = 6;
+  /// τ, the deposit masked samples may take (mm), and e_mask, the relative error elsewhere that
+  /// costs as much. 3: a deposit of τ weighs like missing three times the target, so that the
+  /// mask holds τ at its rim (measured on a door skin: 1 gave 1.7 τ at the rim, 3 gave 0.5 τ)
+  /// while the coating ramps down only within a footprint diameter of the mask.
+  double mask_tolerance_mm = 0.01;
+  double mask_equivalent_error = 3.0;
 
   bool validate(std::string* error) const;
 };
@@ -95,6 +104,8 @@ class Objective {
   const DepositionModel& model_;
   Points position_, normal_, base_, dir_;
   Eigen::VectorXd target_, weight_, background_;
+  Eigen::VectorXd importance_;  // 1, or the mask weight of a masked sample
+  Eigen::VectorXd effective_;   // weight_ ⊙ importance_: what every sum over samples uses
   PairSet pairs_;
   PairsBySample by_sample_;
   Neighbourhood nb_;

@@ -13,8 +13,11 @@
 #include "sprayplan/deposition.h"
 #include "sprayplan/guns.h"
 #include "sprayplan/hierarchy.h"
+#include "sprayplan/masks.h"
 #include "sprayplan/mesh.h"
 #include "sprayplan/orientation.h"
+#include "sprayplan/process.h"
+#include "sprayplan/quality.h"
 #include "sprayplan/recompute.h"
 #include "sprayplan/sampling.h"
 #include "sprayplan/solver.h"
@@ -50,6 +53,18 @@ struct PlanOptions {
   /// A warning when the interior maximum error (reachable samples) exceeds this, percent.
   double warn_above_pct = 10;
   DepositionOptions deposition;
+  /// Feed, solids and transfer efficiency behind deposition.flow_rate_mm3_per_s when Q came
+  /// from them (process.h); recorded in report.json.
+  ProcessSettings process;
+  /// The ± band around the target for the quality sheet figures (percent).
+  double tolerance_pct = 10;
+  /// Dried film density (g/cm³) for the material totals in grams; 0: volumes only.
+  double density_g_per_cm3 = 0;
+  /// Surface that must stay bare (masks.h).
+  MaskOptions mask;
+  /// Keep-out volumes where no gun may stand (keep_out.h): a JSON file of boxes or a closed
+  /// mesh; empty: none.
+  std::string keep_out;
   double cd = 5;
   double ct = 5;
   SolverKind solver = SolverKind::kLbfgsb;
@@ -79,6 +94,8 @@ struct PlanOptions {
   bool validate(std::string* error) const;
   /// R = ((d_min + d_max)/2)·tan γ (SPEC §5).
   double footprint_radius_mm() const;
+  /// 2·d_max·tan γ: the width of the band along a mask's rim where the coating ramps down.
+  double mask_band_mm() const;
   double strip_width_mm() const { return extend_boundary_mm < 0 ? footprint_radius_mm() : extend_boundary_mm; }
   HierarchyOptions hierarchy() const;
 };
@@ -98,6 +115,13 @@ struct EvaluatedPoints {
   ErrorStats away_from_creases;
   Index unreachable = 0;
   std::int64_t pairs = 0;
+  /// 1 on masked surface (target 0): apart from every error statistic and from reachability.
+  std::vector<std::uint8_t> masked;
+  ToleranceBand band;  // over the reachable unmasked points
+  MaskDeposit mask;
+  /// Over the reachable coated points farther from the mask's rim than a footprint's diameter
+  /// at d_max, the band where the coating must ramp down to spare the mask.
+  ErrorStats beyond_mask_band;
 
   double unreachable_share() const {
     return points.size() > 0 ? static_cast<double>(unreachable) / static_cast<double>(points.size()) : 0.0;
@@ -160,6 +184,7 @@ struct PlanResult {
   /// and those whose interval is shorter than [d_min, d_max].
   std::vector<AdmissibilitySummary> admissibility;
   OrientationReport orientation;
+  Index guns_on_mask = 0;           // removed from the finest level: their base was masked
   std::vector<std::array<Index, 2>> creases;  // edges sharper than options.crease_angle_deg
   RecomputeSummary recompute;                 // the self-check of the sample thickness
   bool guns_input_given = false;              // evaluate: the guns came from a file

@@ -20,7 +20,8 @@ struct ErrorStats {
   Index count = 0;
 };
 
-/// Relative errors (A − S)/S.
+/// Relative errors (A − S)/S; 0 where S = 0 (masked surface, judged by its deposit instead and
+/// kept out of every error statistic by the callers).
 Eigen::VectorXd relative_errors(const Eigen::VectorXd& thickness, const Eigen::VectorXd& target);
 
 /// Over the points with mask[i] != 0 (all points when mask is empty).

@@ -1,0 +1,134 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <numbers>
+
+#include "cli_runner.h"
+#include "sprayplan/keep_out.h"
+#include "sprayplan/mesh_io.h"
+#include "sprayplan/planner.h"
+#include "sprayplan/error.h"
+#include "test_meshes.h"
+
+namespace sprayplan {
+namespace {
+
+PlanOptions quick_options() {
+  PlanOptions o;
+  o.dense_factor = 0;
+  o.levels = 2;
+  return o;
+}
+
+TEST(Masks, DoorSkinPocketStaysBareAndTheRestIsCoated) {
+  const Mesh door = test::door_skin_with_pocket();
+  PlanOptions o = quick_options();
+  o.mask.tolerance_um = 20;
+  const PlanResult r = plan(door, o);
+  const EvaluatedPoints& s = r.samples;
+  ASSERT_GT(s.mask.points, 100);
+  // The pocket: below the tolerance everywhere, far below on average.
+  EXPECT_LT(s.mask.max_um, 20.0);
+  EXPECT_LT(s.mask.mean_um, 5.0);
+  EXPECT_GT(r.guns_on_mask, 0);
+  // No gun stands on the pocket: every base is farther than a gun spacing's fraction from it
+  // or outside its rim.
+  for (Index j = 0; j < r.guns.size(); ++j) {
+    const double x = r.guns.base(j, 0) - 30, y = r.guns.base(j, 1);
+    EXPECT_GE(std::hypot(x / 40, y / 18), 0.9) << "gun " << j << " stands in the pocket";
+  }
+  // Beyond the ramp band (a footprint's diameter at d_max from the rim), the usual error: an
+  // unmasked plan of the same door gets about this there.
+  const ErrorStats& rest = s.beyond_mask_band;
+  ASSERT_GT(rest.count, 400);
+  EXPECT_NEAR(o.mask_band_mm(), 2 * 65 * std::tan(18.33 * std::numbers::pi / 180), 1e-9);
+  EXPECT_LT(rest.mean_abs_rel_error, 0.006);
+  EXPECT_LT(rest.max_abs_rel_error, 0.05);
+  Mesh plain = door;
+  plain.vertex_mask.resize(0);
+  const PlanResult u = plan(plain, o);
+  EXPECT_LT(rest.mean_abs_rel_error, 2.5 * u.samples.inner.mean_abs_rel_error);
+  // Masked samples are out of the error statistics, which stay finite.
+  EXPECT_TRUE(std::isfinite(s.all.max_abs_rel_error));
+  EXPECT_EQ(s.all.count + s.mask.points + s.unreachable, s.points.size());
+  // The unmasked plan sprays the pocket as it sprays the rest.
+  const std::vector<std::uint8_t> pocket = masked_points(door, u.samples.points);
+  double deposit = 0;
+  Index n = 0;
+  for (Index i = 0; i < u.samples.points.size(); ++i)
+    if (pocket[static_cast<size_t>(i)]) deposit += u.samples.thickness_mm[i], ++n;
+  EXPECT_GT(deposit / n, 0.5);
+}
+
+TEST(Masks, SecondMeshAndPlyPropertyMarkTheSameSurface) {
+  const Mesh door = test::door_skin_with_pocket();
+  const std::string dir = test::scratch_dir("masks_files");
+  write_ply(dir + "/door.ply", door);
+  const Mesh read = load_mesh(dir + "/door.ply");
+  ASSERT_TRUE(read.has_mask());
+  EXPECT_DOUBLE_EQ(read.vertex_mask.sum(), door.vertex_mask.sum());
+  // The pocket's faces as a mesh of their own, as a CAD export of the masked faces would be.
+  Mesh pocket;
+  pocket.vertices = door.vertices;
+  std::vector<Index> rows;
+  for (Index f = 0; f < door.num_faces(); ++f)
+    if (door.vertex_mask[door.faces(f, 0)] > 0 && door.vertex_mask[door.faces(f, 1)] > 0 && door.vertex_mask[door.faces(f, 2)] > 0)
+      rows.push_back(f);
+  pocket.faces.resize(static_cast<Index>(rows.size()), 3);
+  for (size_t k = 0; k < rows.size(); ++k) pocket.faces.row(static_cast<Index>(k)) = door.faces.row(rows[k]);
+  Mesh marked = door;
+  marked.vertex_mask.resize(0);
+  mask_from_mesh(marked, pocket, 0.5);
+  EXPECT_EQ((marked.vertex_mask - door.vertex_mask).cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(KeepOut, FixtureBoxOverAPlateHoldsNoGun) {
+  const Mesh plate = test::grid_plane(150, 150, 5);
+  const std::string dir = test::scratch_dir("keep_out");
+  // A clamp's arm 20 mm over the middle of the plate, 50 × 40 mm and 60 mm tall.
+  std::ofstream(dir + "/fixture.json") << R"({"boxes": [{"min": [-25, -20, 20], "max": [25, 20, 80]}]})";
+  PlanOptions o = quick_options();
+  o.keep_out = dir + "/fixture.json";
+  const PlanResult r = plan(plate, o);
+  const KeepOut box = KeepOut::load(o.keep_out);
+  const Points g = r.guns.positions();
+  Index below = 0;
+  for (Index j = 0; j < r.guns.size(); ++j) {
+    const Eigen::Vector3d b = r.guns.base.row(j).transpose(), n = r.guns.direction.row(j).transpose();
+    ASSERT_FALSE(box.contains(g.row(j).transpose())) << "gun " << j << " stands in the fixture";
+    // Not through it either: the gun reaches its stand without passing the fixture.
+    EXPECT_GT(box.entry(b, n, r.guns.distance_mm[j]), r.guns.distance_mm[j]) << "gun " << j;
+    below += std::abs(b.x()) < 25 && std::abs(b.y()) < 20;
+  }
+  EXPECT_GT(below, 20);  // tilted out from under the arm, not all dropped
+  // Without the keep-out, guns stand in the fixture: the test tests something.
+  PlanOptions free = quick_options();
+  const PlanResult f = plan(plate, free);
+  const Points fg = f.guns.positions();
+  Index inside = 0;
+  for (Index j = 0; j < f.guns.size(); ++j) inside += box.contains(fg.row(j).transpose());
+  EXPECT_GT(inside, 10);
+  EXPECT_LT(r.samples.inner.mean_abs_rel_error, 0.02);
+}
+
+TEST(KeepOut, BadFilesGiveOneClearLine) {
+  const std::string dir = test::scratch_dir("keep_out_bad");
+  std::ofstream(dir + "/flat.json") << R"({"boxes": [{"min": [0, 0, 0], "max": [1, 1, 0]}]})";
+  try {
+    KeepOut::load(dir + "/flat.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kInput);
+    EXPECT_NE(std::string(e.what()).find("box 0"), std::string::npos);
+  }
+  write_ply(dir + "/open.ply", test::grid_plane(10, 10, 5));
+  write_ply(dir + "/plate.ply", test::grid_plane(60, 60, 5));
+  const test::CliRun run = test::run_cli(
+      "plan " + dir + "/plate.ply -o " + dir + "/out --solver none --dense-factor 0 --keep-out " + dir + "/open.ply", dir);
+  EXPECT_EQ(run.status, 3);
+  EXPECT_EQ(run.err_lines(), 1);
+  EXPECT_NE(run.err.find("not closed"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sprayplan
