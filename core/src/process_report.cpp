@@ -53,9 +53,11 @@ json masks_json(const PlanResult& r) {
   json m = {{"source", r.options.mask.mesh_path.empty() ? std::string("PLY vertex property 'mask'") : r.options.mask.mesh_path},
             {"tolerance_um", r.options.mask.tolerance_um},
             {"rule",
-             "a sample is masked where the interpolated vertex mask is >= 0.5; its target is 0 and its deposit is "
-             "weighed in Z as (0.1 * S_mean / tolerance)^2 * A^2 / S_mean^2; no gun stands on masked surface; masked "
-             "samples are left out of every error statistic and of reachability"},
+             "a sample is masked where the interpolated vertex mask is >= 0.5; its target is 0 and its term in Z_e is "
+             "w * (e_mask * S_mean / tolerance)^2 * (A / S_mean)^2 with e_mask = 3 (a deposit of the tolerance weighs "
+             "like missing three times the target); no gun stands on masked surface; masked samples are left out of "
+             "every error statistic and of reachability; the objective sees the samples only, so between them, at "
+             "the rim, the dense set can show more"},
             {"guns_on_mask_removed", r.guns_on_mask},
             {"samples", deposit_json(r.samples.mask)}};
   if (r.dense.points.size() > 0) m["dense"] = deposit_json(r.dense.mask);
