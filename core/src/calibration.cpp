@@ -296,17 +296,10 @@ bool CalibrationOptions::validate(PanelKind kind, std::string* error) const {
 PanelMeasurements read_panel_csv(const std::string& path, PanelKind kind) {
   std::ifstream in(path);
   if (!in) throw input_error("cannot read panel readings '" + path + "': no such readable file");
+  // Gauges export with ';' as often as with ','.
   auto split = [](std::string s) {
-    if (!s.empty() && s.back() == '\r') s.pop_back();
     std::replace(s.begin(), s.end(), ';', ',');
-    std::vector<std::string> out;
-    std::stringstream ss(s);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) {
-      const size_t a = cell.find_first_not_of(" \t"), b = cell.find_last_not_of(" \t");
-      out.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
-    }
-    return out;
+    return io::split_csv_cells(std::move(s));
   };
   std::string line;
   int number = 0;

@@ -3,6 +3,7 @@
 // processing, and the exception a reader throws with just the reason (load_mesh adds the path).
 
 #include <cstdint>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -11,6 +12,20 @@
 #include "sprayplan/mesh.h"
 
 namespace sprayplan::io {
+
+/// The comma-separated cells of one CSV line, each trimmed of blanks (a trailing CR dropped):
+/// what the gun table and the panel readings are read with.
+inline std::vector<std::string> split_csv_cells(std::string s) {
+  if (!s.empty() && s.back() == '\r') s.pop_back();
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string cell;
+  while (std::getline(ss, cell, ',')) {
+    const size_t a = cell.find_first_not_of(" \t"), b = cell.find_last_not_of(" \t");
+    out.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
+  }
+  return out;
+}
 
 struct RawMesh {
   std::vector<double> xyz;        // 3 a vertex, file units

@@ -133,17 +133,7 @@ GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_st
   if (!in) throw input_error("cannot read gun table '" + path + "': no such readable file");
   std::string line;
   if (!std::getline(in, line)) throw input_error("cannot read gun table '" + path + "': file is empty");
-  auto split = [](std::string s) {
-    if (!s.empty() && s.back() == '\r') s.pop_back();
-    std::vector<std::string> out;
-    std::stringstream ss(s);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) {
-      const size_t a = cell.find_first_not_of(" \t"), b = cell.find_last_not_of(" \t");
-      out.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
-    }
-    return out;
-  };
+  const auto split = io::split_csv_cells;
   const std::vector<std::string> header = split(line);
   std::map<std::string, size_t> col;
   for (size_t k = 0; k < header.size(); ++k) col[header[k]] = k;
