@@ -51,6 +51,10 @@ void print_summary(const std::string& dir, const PlanResult& r, bool quiet) {
   if (r.dense.points.size() > 0)
     std::printf("; dense mean %.3f %%, max %.3f %%", 100 * r.dense.all.mean_abs_rel_error,
                 100 * r.dense.all.max_abs_rel_error);
+  if (r.samples.mask.points > 0)
+    std::printf("; mask deposit mean %.3g um, max %.3g um (tolerance %.3g um), beyond its %.0f mm ramp band mean %.3f %%",
+                r.samples.mask.mean_um, r.samples.mask.max_um, r.options.mask.tolerance_um, r.options.mask_band_mm(),
+                100 * r.samples.beyond_mask_band.mean_abs_rel_error);
   double total = 0;
   for (const auto& t : r.timings_s) total += t.second;
   if (!r.warnings.empty()) std::printf("; %zu warning%s", r.warnings.size(), r.warnings.size() == 1 ? "" : "s");

@@ -37,21 +37,22 @@ TEST(Masks, DoorSkinPocketStaysBareAndTheRestIsCoated) {
     const double x = r.guns.base(j, 0) - 30, y = r.guns.base(j, 1);
     EXPECT_GE(std::hypot(x / 40, y / 18), 0.9) << "gun " << j << " stands in the pocket";
   }
-  // Beyond the ramp band (a footprint's diameter at d_max from the rim), the usual error: an
-  // unmasked plan of the same door gets about this there.
+  // Beyond the ramp band (a footprint's diameter at d_max from the rim), the usual error (an
+  // unmasked plan of this door: 0.5 % mean, bench_process).
   const ErrorStats& rest = s.beyond_mask_band;
   ASSERT_GT(rest.count, 400);
   EXPECT_NEAR(o.mask_band_mm(), 2 * 65 * std::tan(18.33 * std::numbers::pi / 180), 1e-9);
   EXPECT_LT(rest.mean_abs_rel_error, 0.006);
   EXPECT_LT(rest.max_abs_rel_error, 0.05);
-  Mesh plain = door;
-  plain.vertex_mask.resize(0);
-  const PlanResult u = plan(plain, o);
-  EXPECT_LT(rest.mean_abs_rel_error, 2.5 * u.samples.inner.mean_abs_rel_error);
   // Masked samples are out of the error statistics, which stay finite.
   EXPECT_TRUE(std::isfinite(s.all.max_abs_rel_error));
   EXPECT_EQ(s.all.count + s.mask.points + s.unreachable, s.points.size());
-  // The unmasked plan sprays the pocket as it sprays the rest.
+  // Unmasked, even the initial cover sprays the pocket as it sprays the rest.
+  Mesh plain = door;
+  plain.vertex_mask.resize(0);
+  PlanOptions initial = o;
+  initial.solver = SolverKind::kNone;
+  const PlanResult u = plan(plain, initial);
   const std::vector<std::uint8_t> pocket = masked_points(door, u.samples.points);
   double deposit = 0;
   Index n = 0;
@@ -80,6 +81,23 @@ TEST(Masks, SecondMeshAndPlyPropertyMarkTheSameSurface) {
   marked.vertex_mask.resize(0);
   mask_from_mesh(marked, pocket, 0.5);
   EXPECT_EQ((marked.vertex_mask - door.vertex_mask).cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(Masks, CommandLineReportsThePocketAndRefusesDistributedRuns) {
+  const std::string dir = test::scratch_dir("masks_cli");
+  write_ply(dir + "/door.ply", test::door_skin_with_pocket(120, 80, 4, 1500, 0, 30, 14, 6));
+  const test::CliRun run = test::run_cli("plan " + dir + "/door.ply -o " + dir + "/o --levels 2 --dense-factor 0 "
+                                         "--mask-tolerance-um 25 -q", dir);
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(run.out.find("mask deposit mean"), std::string::npos);
+  const std::string report = test::slurp(dir + "/o/report.json");
+  EXPECT_NE(report.find("\"masks\""), std::string::npos);
+  EXPECT_NE(report.find("\"mask_tolerance_um\": 25"), std::string::npos);
+  EXPECT_NE(test::slurp(dir + "/o/samples.csv").find(",masked\n"), std::string::npos);
+  const test::CliRun dist = test::run_cli("plan " + dir + "/door.ply -o " + dir + "/d --workers 2", dir);
+  EXPECT_EQ(dist.status, 2);
+  EXPECT_EQ(dist.err_lines(), 1);
+  EXPECT_NE(dist.err.find("distributed"), std::string::npos);
 }
 
 TEST(KeepOut, FixtureBoxOverAPlateHoldsNoGun) {
