@@ -58,7 +58,10 @@ void axes(std::FILE* f, const Plot& p, const char* xlabel, const char* ylabel, c
   std::fprintf(f, "<rect x='%.1f' y='%.1f' width='%.1f' height='%.1f' fill='none' stroke='#444'/>\n", p.x0, p.y0, p.w,
                p.h);
   for (int i = 0; i <= 4; ++i) {
-    const double xv = p.xmin + (p.xmax - p.xmin) * i / 4, yv = p.ymin + (p.ymax - p.ymin) * i / 4;
+    double xv = p.xmin + (p.xmax - p.xmin) * i / 4, yv = p.ymin + (p.ymax - p.ymin) * i / 4;
+    // A tick a rounding error off zero reads as 0, not as 0.00284.
+    if (std::abs(xv) < 1e-3 * (p.xmax - p.xmin)) xv = 0;
+    if (std::abs(yv) < 1e-3 * (p.ymax - p.ymin)) yv = 0;
     std::fprintf(f, "<text x='%.1f' y='%.1f' font-size='11' text-anchor='middle'>%.3g</text>\n", p.px(xv), p.y0 + p.h + 14,
                  xv);
     std::fprintf(f, "<text x='%.1f' y='%.1f' font-size='11' text-anchor='end'>%.3g</text>\n", p.x0 - 4, p.py(yv) + 4, yv);
