@@ -119,8 +119,10 @@ TEST(KeepOut, FixtureBoxOverAPlateHoldsNoGun) {
     below += std::abs(b.x()) < 25 && std::abs(b.y()) < 20;
   }
   EXPECT_GT(below, 20);  // tilted out from under the arm, not all dropped
-  // Without the keep-out, guns stand in the fixture: the test tests something.
+  // Without the keep-out, guns stand in the fixture (the initial cover, at mid distance,
+  // shows it): the test tests something.
   PlanOptions free = quick_options();
+  free.solver = SolverKind::kNone;
   const PlanResult f = plan(plate, free);
   const Points fg = f.guns.positions();
   Index inside = 0;
