@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "calibrate_command.h"
 #include "dds_commands.h"
 #include "dds_transport.h"
 #include "json_config.h"
@@ -50,6 +51,10 @@ void print_summary(const std::string& dir, const PlanResult& r, bool quiet) {
   if (r.dense.points.size() > 0)
     std::printf("; dense mean %.3f %%, max %.3f %%", 100 * r.dense.all.mean_abs_rel_error,
                 100 * r.dense.all.max_abs_rel_error);
+  if (r.samples.mask.points > 0)
+    std::printf("; mask deposit mean %.3g um, max %.3g um (tolerance %.3g um), beyond its %.0f mm ramp band mean %.3f %%",
+                r.samples.mask.mean_um, r.samples.mask.max_um, r.options.mask.tolerance_um, r.options.mask_band_mm(),
+                100 * r.samples.beyond_mask_band.mean_abs_rel_error);
   double total = 0;
   for (const auto& t : r.timings_s) total += t.second;
   if (!r.warnings.empty()) std::printf("; %zu warning%s", r.warnings.size(), r.warnings.size() == 1 ? "" : "s");
@@ -96,6 +101,10 @@ int run(int argc, char** argv) {
   CoordinatorArguments coord_args;
   CLI::App* coord = nullptr;
   add_coordinator_command(app, coord_args, workpiece, out_dir, config, &coord);
+
+  CalibrateArguments calibrate_args;
+  CLI::App* calibrate = nullptr;
+  add_calibrate_command(app, calibrate_args, &calibrate);
 
   ShapeOptions shape_opt;
   CLI::App* gen = app.add_subcommand("generate", "write one of the procedural workpieces");
@@ -146,6 +155,7 @@ int run(int argc, char** argv) {
   }
 
   if (worker->parsed()) return run_worker(worker_args);
+  if (calibrate->parsed()) return run_calibrate(calibrate_args, joined(argc, argv));
 
   const bool is_plan = plan->parsed(), is_coord = coord->parsed();
   PlanArguments& args = is_plan ? plan_args : is_coord ? coord_args.plan : eval_args;
@@ -159,6 +169,10 @@ int run(int argc, char** argv) {
   Mesh mesh = load_workpiece(workpiece, args.plan, info.load, args.quiet);
   const ProgressFn report = [&](const ProgressEvent& e) { progress(e); };
   PlanResult result;
+  // Workers take targets > 0 only and no mask tolerance yet: masks are a local run's.
+  if ((is_coord || args.workers > 0 || args.patches > 1) && (mesh.has_mask() || !args.plan.mask.mesh_path.empty()))
+    throw usage_error("masks (--mask or a PLY 'mask' property) are not supported in distributed runs yet: plan without "
+                      "--workers/--patches");
   if (is_coord) {
     dist::DdsOptions dds;
     dds.domain_id = coord_args.domain;

@@ -18,7 +18,8 @@ namespace {
 double max_rel_error(const Eigen::VectorXd& a, const Eigen::VectorXd& s, const std::vector<std::uint8_t>& reach) {
   double m = 0;
   for (Index i = 0; i < a.size(); ++i)
-    if (static_cast<size_t>(i) >= reach.size() || reach[static_cast<size_t>(i)]) m = std::max(m, std::abs(a[i] - s[i]) / s[i]);
+    if ((static_cast<size_t>(i) >= reach.size() || reach[static_cast<size_t>(i)]) && s[i] > 0)
+      m = std::max(m, std::abs(a[i] - s[i]) / s[i]);
   return m;
 }
 
@@ -93,6 +94,10 @@ WlsOutcome weighted_rounds(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& 
     const double mean = active ? sum / active : 0.0;
     if (!(mean > 0)) break;  // already exact
     raw = raw.cwiseMax(opt.wls_weight_min * mean).cwiseMin(opt.wls_weight_max * mean);
+    // Masked samples (target 0) keep their weight: their deposit is small by design, and
+    // reweighting by it would loosen the mask round after round.
+    for (Index i = 0; i < raw.size(); ++i)
+      if (!(S[i] > 0)) raw[i] = w[i] > 0 ? mean : 0.0;
     for (Index i = 0; i < raw.size(); ++i)
       if (!reach[static_cast<size_t>(i)]) raw[i] = 0;
     w = raw * (static_cast<double>(active) / raw.sum());
@@ -176,10 +181,17 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     rep.pairs = pairs.size();
     Objective obj(model, samples.position, samples.normal, S, level.base, level.direction, pairs, opt.objective);
     if (samples.background_mm) obj.set_background(*samples.background_mm);
-    const std::vector<std::uint8_t> reach =
+    std::vector<std::uint8_t> reach =
         reachable_samples(model, samples.position, samples.normal, level.base, level.direction, bounds.d_lo, bounds.d_hi,
                           bounds.d_min, bounds.d_max, pairs,
                           opt.reach_min_fraction * nominal_influence(model, d_mid));
+    // A masked sample (target 0) weighs wherever any gun deposits on it: the rate rule is for
+    // surface to be coated, not for surface to be spared.
+    if (opt.reach_min_fraction > 0) {
+      const std::vector<std::uint8_t> any = reached(pairs, static_cast<Index>(S.size()));
+      for (Index i = 0; i < S.size(); ++i)
+        if (!(S[i] > 0)) reach[static_cast<size_t>(i)] = any[static_cast<size_t>(i)];
+    }
     rep.unreached_samples = static_cast<Index>(std::count(reach.begin(), reach.end(), 0));
     // Unreachable samples add a constant to Z_e that no gun can lower; left in, it would only
     // blunt the relative stopping test. They weigh nothing.
