@@ -4,7 +4,7 @@
 //  2. a door skin with a masked handle pocket: the pocket's deposit, the errors beyond the ramp
 //     band and inside it, the tolerance band shares;
 //  3. a fixture keep-out box over a plate: guns inside it (none), re-aimed and dropped guns.
-// Usage: bench_process [--seeds N]
+// Usage: bench_process [--seeds N] [--masks-only] [--rim-spacing F (default: MaskOptions's)] [--levels N]
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -72,29 +72,39 @@ void calibration_figures(int seeds) {
   std::printf("   (worst over %d seeds; gamma: mean of the fits, range: union of the 95 %% ranges, truth in brackets)\n\n", seeds);
 }
 
-void mask_figures() {
+void mask_figures(double rim_on, int levels) {
   const Mesh door = test::door_skin_with_pocket();
-  PlanOptions o;
-  o.mask.tolerance_um = 20;
-  o.tolerance_pct = 5;
-  const auto t0 = std::chrono::steady_clock::now();
-  const PlanResult r = plan(door, o);
-  const double secs = seconds_since(t0);
   Mesh plain = door;
   plain.vertex_mask.resize(0);
-  const PlanResult u = plan(plain, o);
+  PlanOptions base;
+  base.mask.tolerance_um = 20;
+  base.tolerance_pct = 5;
+  if (levels > 0) base.levels = levels;
+  const PlanResult u = plan(plain, base);
   std::printf("2. door skin 240 x 160 mm, bowed (R 1.5 m), handle pocket 80 x 36 mm, 8 mm deep, masked; mask tolerance 20 um\n");
-  for (const auto* e : {&r.samples, &r.dense}) {
-    const char* set = e == &r.samples ? "samples" : "dense";
-    std::printf("   %-7s pocket: %d points, deposit mean %.2f um, p95 %.2f um, max %.2f um, share above tolerance %.2f %%\n", set,
-                e->mask.points, e->mask.mean_um, e->mask.p95_um, e->mask.max_um, 100 * e->mask.above_tolerance);
-    std::printf("   %-7s beyond the ramp band (%.1f mm from the rim): mean %.3f %%, max %.3f %% (%d points); all coated: mean %.3f %%, max %.2f %%\n",
-                set, o.mask_band_mm(), 100 * e->beyond_mask_band.mean_abs_rel_error, 100 * e->beyond_mask_band.max_abs_rel_error,
-                e->beyond_mask_band.count, 100 * e->all.mean_abs_rel_error, 100 * e->all.max_abs_rel_error);
-    std::printf("   %-7s within +-5 %%: %.1f %% of the coated area, above %.1f %%, below %.1f %%\n", set, 100 * e->band.inside,
-                100 * e->band.above, 100 * e->band.below);
+  // Without the rim row (rim_spacing 0: the objective sees the Turk samples only) and with it
+  // (the default): the dense set is what judges the rim.
+  for (double rim : {0.0, rim_on}) {
+    PlanOptions o = base;
+    o.mask.rim_spacing = rim;
+    const auto t0 = std::chrono::steady_clock::now();
+    const PlanResult r = plan(door, o);
+    const double secs = seconds_since(t0);
+    std::printf("   rim row %s: %d masked samples on the rim, %.2f mm apart\n", rim > 0 ? "on" : "off", r.mask_rim_samples,
+                rim * o.sample_spacing_mm);
+    for (const auto* e : {&r.samples, &r.dense}) {
+      const char* set = e == &r.samples ? "samples" : "dense";
+      std::printf("   %-7s pocket: %d points, deposit mean %.2f um, p95 %.2f um, max %.2f um, share above tolerance %.2f %%\n", set,
+                  e->mask.points, e->mask.mean_um, e->mask.p95_um, e->mask.max_um, 100 * e->mask.above_tolerance);
+      std::printf("   %-7s beyond the ramp band (%.1f mm from the rim): mean %.3f %%, max %.3f %% (%d points); all coated: mean %.3f %%, max %.2f %%\n",
+                  set, o.mask_band_mm(), 100 * e->beyond_mask_band.mean_abs_rel_error, 100 * e->beyond_mask_band.max_abs_rel_error,
+                  e->beyond_mask_band.count, 100 * e->all.mean_abs_rel_error, 100 * e->all.max_abs_rel_error);
+      std::printf("   %-7s within +-5 %%: %.1f %% of the coated area, above %.1f %%, below %.1f %%\n", set, 100 * e->band.inside,
+                  100 * e->band.above, 100 * e->band.below);
+    }
+    std::printf("   guns removed from the pocket %d; masked plan %.1f s\n", r.guns_on_mask, secs);
   }
-  std::printf("   the same door unmasked: dense mean %.3f %%, max %.3f %%; pocket mean deposit %.0f um\n",
+  std::printf("   the same door unmasked: dense mean %.3f %%, max %.3f %%; pocket mean deposit %.0f um\n\n",
               100 * u.dense.all.mean_abs_rel_error, 100 * u.dense.all.max_abs_rel_error, [&] {
                 const auto m = masked_points(door, u.dense.points);
                 double sum = 0;
@@ -103,7 +113,6 @@ void mask_figures() {
                   if (m[static_cast<size_t>(i)]) sum += 1e3 * u.dense.thickness_mm[i], ++n;
                 return n ? sum / n : 0.0;
               }());
-  std::printf("   guns removed from the pocket %d; masked plan %.1f s\n\n", r.guns_on_mask, secs);
 }
 
 void keep_out_figures() {
@@ -137,8 +146,16 @@ int main(int argc, char** argv) {
   int seeds = 3;
   for (int i = 1; i + 1 < argc; ++i)
     if (std::strcmp(argv[i], "--seeds") == 0) seeds = std::max(1, std::atoi(argv[i + 1]));
-  calibration_figures(seeds);
-  mask_figures();
-  keep_out_figures();
+  bool masks_only = false;
+  double rim = MaskOptions().rim_spacing;
+  for (int i = 1; i < argc; ++i) masks_only |= std::strcmp(argv[i], "--masks-only") == 0;
+  for (int i = 1; i + 1 < argc; ++i)
+    if (std::strcmp(argv[i], "--rim-spacing") == 0) rim = std::atof(argv[i + 1]);
+  int levels = 0;  // the default
+  for (int i = 1; i + 1 < argc; ++i)
+    if (std::strcmp(argv[i], "--levels") == 0) levels = std::atoi(argv[i + 1]);
+  if (!masks_only) calibration_figures(seeds);
+  mask_figures(rim, levels);
+  if (!masks_only) keep_out_figures();
   return 0;
 }

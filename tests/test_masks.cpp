@@ -61,6 +61,62 @@ TEST(Masks, DoorSkinPocketStaysBareAndTheRestIsCoated) {
   EXPECT_GT(deposit / n, 0.5);
 }
 
+TEST(Masks, RimPointsLieOnTheMaskedSideOfTheRim) {
+  const Mesh door = test::door_skin_with_pocket();
+  const double spacing = 1.05;
+  const SurfacePoints rim = mask_rim_points(door, spacing);
+  // The pocket's rim is an ellipse of semi-axes 40 and 18 mm (about 187 mm round): a row about a
+  // spacing apart.
+  ASSERT_GT(rim.size(), 150);
+  ASSERT_LT(rim.size(), 400);
+  // Every point is masked as masked_points draws the mask, and lies on the rim: between a masked
+  // vertex (e < 1) and a coated one, so within a face's diagonal of e = 1.
+  const std::vector<std::uint8_t> m = masked_points(door, rim);
+  for (Index i = 0; i < rim.size(); ++i) {
+    EXPECT_TRUE(m[static_cast<size_t>(i)]) << "rim point " << i;
+    const double x = rim.position(i, 0) - 30, y = rim.position(i, 1);
+    const double e = std::hypot(x / 40, y / 18);
+    const double grad = std::hypot(x / (40 * 40), y / (18 * 18)) / e;  // |∇e|: e − 1 over it is the distance
+    EXPECT_LT(std::abs(e - 1) / grad, 3 * std::sqrt(2.0)) << "rim point " << i;
+    EXPECT_NEAR(rim.normal.row(i).norm(), 1.0, 1e-12);
+  }
+  // No two points closer than half a spacing, no gap wider than 1.5 spacings.
+  const Eigen::VectorXd nn = nearest_neighbour_distances(rim.position, 4 * spacing);
+  EXPECT_GE(nn.minCoeff(), 0.5 * spacing);
+  EXPECT_LE(nn.maxCoeff(), 1.5 * spacing);
+  // Deterministic, and empty without a mask.
+  EXPECT_EQ(mask_rim_points(door, spacing).position, rim.position);
+  Mesh plain = door;
+  plain.vertex_mask.resize(0);
+  EXPECT_EQ(mask_rim_points(plain, spacing).size(), 0);
+}
+
+TEST(Masks, DoorSkinRimHoldsTheToleranceBetweenTheSamples) {
+  // The dense set (half the sample spacing, its own seed) judges the rim, where the coating's
+  // ramp meets the mask. Before the rim row the samples held 9.3 µm while the dense set found
+  // 212 µm and 4.7 % of the pocket above τ (bench_process); with it, nothing above τ.
+  const Mesh door = test::door_skin_with_pocket();
+  PlanOptions o;
+  o.mask.tolerance_um = 20;
+  const PlanResult r = plan(door, o);
+  ASSERT_GT(r.mask_rim_samples, 150);
+  ASSERT_GT(r.dense.mask.points, 400);
+  EXPECT_EQ(r.dense.mask.above_tolerance, 0.0);
+  EXPECT_LT(r.dense.mask.max_um, 20.0);
+  EXPECT_LT(r.samples.mask.max_um, 20.0);
+  // Beyond the ramp band, the usual error still (0.24 % mean without the row).
+  EXPECT_LT(r.dense.beyond_mask_band.mean_abs_rel_error, 0.003);
+  EXPECT_LT(r.dense.beyond_mask_band.max_abs_rel_error, 0.02);
+  // The row is what holds it: without it the dense set shows the ramp in the mask (2.3 % of the
+  // pocket above τ, 120 µm).
+  PlanOptions off = o;
+  off.mask.rim_spacing = 0;
+  const PlanResult u = plan(door, off);
+  EXPECT_EQ(u.mask_rim_samples, 0);
+  EXPECT_GT(u.dense.mask.above_tolerance, 0.01);
+  EXPECT_GT(u.dense.mask.max_um, 3 * 20.0);
+}
+
 TEST(Masks, SecondMeshAndPlyPropertyMarkTheSameSurface) {
   const Mesh door = test::door_skin_with_pocket();
   const std::string dir = test::scratch_dir("masks_files");

@@ -181,6 +181,7 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     rep.pairs = pairs.size();
     Objective obj(model, samples.position, samples.normal, S, level.base, level.direction, pairs, opt.objective);
     if (samples.background_mm) obj.set_background(*samples.background_mm);
+    if (samples.importance) obj.scale_importance(*samples.importance);
     std::vector<std::uint8_t> reach =
         reachable_samples(model, samples.position, samples.normal, level.base, level.direction, bounds.d_lo, bounds.d_hi,
                           bounds.d_min, bounds.d_max, pairs,

@@ -80,6 +80,10 @@ void Objective::set_weights(Eigen::VectorXd w) {
   weight_ = std::move(w);
   effective_ = weight_.cwiseProduct(importance_);
 }
+void Objective::scale_importance(const Eigen::VectorXd& factor) {
+  importance_ = importance_.cwiseProduct(factor);
+  effective_ = weight_.cwiseProduct(importance_);
+}
 void Objective::set_background(Eigen::VectorXd b) { background_ = std::move(b); }
 
 void Objective::hold_means(const Eigen::VectorXd& d, const Eigen::VectorXd& t) {

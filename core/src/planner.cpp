@@ -445,7 +445,46 @@ PlanSetup prepare_plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progre
 PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
   PlanSetup setup = prepare_plan(std::move(mesh), o, progress);
   PlanResult& r = setup.result;
-  const SampleIndex index(r.samples.points.position, r.samples.points.normal);
+  // What the objective sees: the samples and, with a mask, a row of masked samples on its rim
+  // (masks.h, mask_rim_points). The Turk set's masked samples nearest the rim stand up to a
+  // spacing inside it, so the solver could let the coated side's ramp run on into the mask
+  // between them; the row holds the deposit at the rim itself, where it is largest. Only the
+  // solve sees the row: `samples` stays the even set its area statistics assume, and the dense
+  // set judges the result.
+  Points position = r.samples.points.position, normal = r.samples.points.normal;
+  Eigen::VectorXd target = r.samples.target_mm;
+  std::vector<std::uint8_t> interior = r.samples.interior;
+  Eigen::VectorXd importance = Eigen::VectorXd::Ones(position.rows());
+  if (o.mask.rim_spacing > 0 && o.solver != SolverKind::kNone) {
+    const SurfacePoints rim = mask_rim_points(r.mesh, o.mask.rim_spacing * o.sample_spacing_mm);
+    const Index m = position.rows(), k = rim.size();
+    r.mask_rim_samples = k;
+    position.conservativeResize(m + k, 3), normal.conservativeResize(m + k, 3), target.conservativeResize(m + k);
+    position.bottomRows(k) = rim.position, normal.bottomRows(k) = rim.normal, target.tail(k).setZero();
+    const double radius = o.footprint_radius_mm();
+    const std::vector<std::uint8_t> inner = interior_mask(boundary_distance(r.mesh, r.topology, rim.position, radius), radius);
+    interior.insert(interior.end(), inner.begin(), inner.end());
+    // A Turk sample stands for a spacing² of surface, a rim point for rim_spacing of that along
+    // the rim: weighed by its share, the row counts like one row of masked samples, only seen
+    // finer. At full weight it outweighed the coated side near the rim and stiffened the solve
+    // (door skin, 2 levels, dense set: the error beyond the ramp band rose from 0.35 to 9.0 %).
+    importance.conservativeResize(m + k);
+    importance.tail(k).setConstant(o.mask.rim_spacing);
+  }
+  if (r.mesh.has_mask()) {
+    // The weighted rounds are kept while the interior maximum error improves. Within the ramp
+    // band of a mask that maximum is the ramp itself (the coating must fall to the mask's
+    // tolerance there: physics, not the solver's to fix), so the rounds are judged beyond it.
+    // Judged on the ramp, a round that leaned on the ramp's samples was kept at the cost of the
+    // rest (door skin, dense set beyond the band: 0.24 % mean error against 0.14 % judged here).
+    const double band = o.mask_band_mm();
+    const Eigen::VectorXd to_rim =
+        edge_distance(r.mesh, mask_rim_edges(r.mesh, r.topology), r.samples.points.position, band);
+    for (Index i = 0; i < r.samples.points.size(); ++i)
+      if (!r.samples.masked[static_cast<size_t>(i)] && to_rim[i] <= band) interior[static_cast<size_t>(i)] = 0;
+  }
+  const SampleData solved{position, normal, target, interior, nullptr, &importance};
+  const SampleIndex index(solved.position, solved.normal);
   const VisibilityOptions vis = visibility_options(o, o.distance_min_mm, o.distance_max_mm);
   double visibility_seconds = 0;
   const VisibilityFn visibility = [&](const GunLevel& level, const Eigen::VectorXd& d, VisibilitySummary* summary) {
@@ -457,9 +496,7 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
   {
     const auto t0 = Clock::now();
     notice(progress, "optimisation");
-    r.hierarchy = solve_hierarchy(*r.model, {r.samples.points.position, r.samples.points.normal, r.samples.target_mm,
-                                             r.samples.interior, nullptr},
-                                  setup.levels, visibility, o.hierarchy(), progress);
+    r.hierarchy = solve_hierarchy(*r.model, solved, setup.levels, visibility, o.hierarchy(), progress);
     const double total = seconds_since(t0);
     r.timings_s.emplace_back("visibility", visibility_seconds);
     r.timings_s.emplace_back("optimisation", total - visibility_seconds);

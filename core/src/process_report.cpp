@@ -56,8 +56,11 @@ json masks_json(const PlanResult& r) {
              "a sample is masked where the interpolated vertex mask is >= 0.5; its target is 0 and its term in Z_e is "
              "w * (e_mask * S_mean / tolerance)^2 * (A / S_mean)^2 with e_mask = 3 (a deposit of the tolerance weighs "
              "like missing three times the target); no gun stands on masked surface; masked samples are left out of "
-             "every error statistic and of reachability; the objective sees the samples only, so between them, at "
-             "the rim, the dense set can show more"},
+             "every error statistic and of reachability; the objective also sees rim_samples masked samples on the "
+             "mask's rim (rim_spacing * the sample spacing apart), where the deposit is largest; they are not in "
+             "'samples' below, and the dense set judges the result between them"},
+            {"rim_samples", r.mask_rim_samples},
+            {"rim_spacing_mm", r.options.mask.rim_spacing * r.options.sample_spacing_mm},
             {"guns_on_mask_removed", r.guns_on_mask},
             {"samples", deposit_json(r.samples.mask)}};
   if (r.dense.points.size() > 0) m["dense"] = deposit_json(r.dense.mask);

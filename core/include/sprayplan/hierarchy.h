@@ -93,6 +93,8 @@ struct SampleData {
   const Eigen::VectorXd& target_mm;
   const std::vector<std::uint8_t>& interior;  // chooses the WLS round; all samples when none is interior
   const Eigen::VectorXd* background_mm = nullptr;
+  /// A factor on each sample's term in Z_e (Objective::scale_importance); null: all 1.
+  const Eigen::VectorXd* importance = nullptr;
 };
 
 /// The first level's start when it continues a coarser solve done elsewhere (the coordinator's

@@ -25,6 +25,12 @@ struct MaskOptions {
   std::string mesh_path;
   /// A workpiece vertex within this distance of the mask mesh is masked (mm).
   double mesh_distance_mm = 0.5;
+  /// Spacing of the masked samples on the mask's rim (mask_rim_points), as a fraction of the
+  /// sample spacing; 0: no rim row. The objective sees only its samples, and the Turk set's
+  /// nearest masked sample can stand a whole spacing inside the rim, where the coated side's
+  /// ramp has long decayed: on the door skin the dense set found 209 µm (10 τ) at the rim while
+  /// every sample held 9.7 µm. A row on the rim itself holds the deposit where it is largest.
+  double rim_spacing = 0.25;
 
   bool validate(std::string* error) const;
 };
@@ -37,6 +43,15 @@ std::vector<std::uint8_t> masked_points(const Mesh& mesh, const SurfacePoints& p
 
 /// The mesh edges between a masked and an unmasked vertex: the mask's rim (for edge_distance).
 std::vector<std::array<Index, 2>> mask_rim_edges(const Mesh& mesh, const MeshTopology& topology);
+
+/// Points on the mask's rim as masked_points draws it (the 0.5 isoline of the interpolated
+/// vertex mask: in each face with masked and unmasked corners, the segment between its two
+/// crossed edges), the midpoints of pieces at most `spacing_mm` long, all masked by
+/// masked_points (the isoline taken at 0.5 + 1e-6, a few nanometres on the masked side of a
+/// millimetre edge). A point closer than half a spacing to an earlier one is left out, so that a
+/// mesh much finer than the spacing adds no more than the rim's length needs (gaps then stay
+/// under 1.5 spacings). O(faces + points), in face order: deterministic.
+SurfacePoints mask_rim_points(const Mesh& mesh, double spacing_mm);
 
 /// The guns of `level` whose base is not on masked surface (ascending; strip guns go with the
 /// boundary face they continue), for GunLevel::select.

@@ -59,6 +59,9 @@ class Objective {
   /// w_i of the weighted least squares (mean 1); all ones initially.
   void set_weights(Eigen::VectorXd weights);
   const Eigen::VectorXd& weights() const { return weight_; }
+  /// Multiplies each sample's importance (1, or the mask weight) by factor_i: a sample that
+  /// stands for less surface than the others (the mask's rim row, planner.cpp) weighs less.
+  void scale_importance(const Eigen::VectorXd& factor);
   /// B_i, the deposit of guns that are not variables here (mm); zero initially.
   void set_background(Eigen::VectorXd background_mm);
   /// Fixes d_mean and t_mean at the means of d and t (SPEC §3: level-wide, held per descent).

@@ -197,6 +197,7 @@ struct PlanResult {
   std::vector<AdmissibilitySummary> admissibility;
   OrientationReport orientation;
   Index guns_on_mask = 0;           // removed from the finest level: their base was masked
+  Index mask_rim_samples = 0;       // masked samples on the mask's rim the objective saw besides `samples`
   std::vector<std::array<Index, 2>> creases;  // edges sharper than options.crease_angle_deg
   RecomputeSummary recompute;                 // the self-check of the sample thickness
   bool guns_input_given = false;              // evaluate: the guns came from a file
