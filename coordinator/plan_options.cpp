@@ -65,7 +65,8 @@ void add_model_options(CLI::App& app, PlanArguments& a) {
                "no virtual strip beyond convex creases (by default each face continues past its edge, with guns, "
                "as at a boundary)");
   app.add_flag("--crease-directions", p.crease_directions,
-               "stop the gun direction smoothing at convex creases (default: smooth across, as the paper)");
+               "stop the gun direction smoothing at convex creases also with --no-crease-strips (the crease "
+               "strips stop it anyway)");
   app.add_option("--min-reach", p.min_reach_pct,
                  "a point is reachable when some admissible gun can coat it at this percentage of the rate "
                  "straight below a gun at mid distance (percent); 0: any deposit")

@@ -44,7 +44,7 @@ Points smoothed_vertex_directions(const Mesh& mesh, const MeshTopology& topo, in
 
 namespace {
 
-Mesh cut_at_convex_creases(const Mesh& mesh, const MeshTopology& topo, double crease_angle_deg);
+Mesh cut_along(const Mesh& mesh, const std::vector<Index>& group, Index groups);
 
 GunSurface build_on(const Mesh& mesh, const MeshTopology& topo, double width, int smoothing, double crease_angle_deg) {
   GunSurface s;
@@ -55,7 +55,7 @@ GunSurface build_on(const Mesh& mesh, const MeshTopology& topo, double width, in
   Index groups = 0;
   const std::vector<Index> group = corner_groups(mesh, topo, crease_angle_deg, &groups);
   s.crease_edges = static_cast<Index>(crease_edges(mesh, topo, crease_angle_deg).size());
-  const Mesh split = cut_at_convex_creases(mesh, topo, crease_angle_deg);
+  const Mesh split = cut_along(mesh, group, groups);
   const Points group_dirs = smoothed_vertex_directions(split, build_topology(split), smoothing);
   std::vector<Eigen::Vector3d> corner_dirs;
   corner_dirs.reserve(static_cast<size_t>(mesh.num_faces()) * 3);
@@ -182,10 +182,9 @@ GunSurface build_on(const Mesh& mesh, const MeshTopology& topo, double width, in
   return s;
 }
 
-/// The mesh cut open along its convex creases: one vertex per corner group, the same faces.
-Mesh cut_at_convex_creases(const Mesh& mesh, const MeshTopology& topo, double crease_angle_deg) {
-  Index groups = 0;
-  const std::vector<Index> group = corner_groups(mesh, topo, crease_angle_deg, &groups);
+/// The mesh cut open between its corner groups (corner_groups: along the convex creases): one
+/// vertex per group, the same faces.
+Mesh cut_along(const Mesh& mesh, const std::vector<Index>& group, Index groups) {
   Mesh cut;
   cut.vertices.resize(groups, 3);
   cut.faces.resize(mesh.num_faces(), 3);
@@ -204,7 +203,9 @@ GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topo, double 
   if (!strips_at_creases || !(crease_angle_deg < 180)) return build_on(mesh, topo, width, smoothing, crease_angle_deg);
   // Each face side of a convex crease is then an edge like a sheet's boundary and gets its strip
   // beyond the crease, in its own plane, in the air outside the part.
-  const Mesh cut = cut_at_convex_creases(mesh, topo, crease_angle_deg);
+  Index groups = 0;
+  const std::vector<Index> group = corner_groups(mesh, topo, crease_angle_deg, &groups);
+  const Mesh cut = cut_along(mesh, group, groups);
   GunSurface s = build_on(cut, build_topology(cut), width, smoothing, 180);
   s.crease_edges = static_cast<Index>(crease_edges(mesh, topo, crease_angle_deg).size());
   return s;

@@ -42,10 +42,10 @@ struct PlanOptions {
   /// also given without a band of R around them. 180: none.
   double crease_angle_deg = 40;
   /// Stop the direction smoothing at convex creases (guns near a CAD edge aim at their own
-  /// face). Off by default: measured worse than the paper's smoothing on closed CAD parts
-  /// (docs/real-parts.md), since a face's edge then gets only half a footprint, like a boundary
-  /// without its strip. Concave creases are always smoothed across: the tilt keeps the guns
-  /// clear of the other wall.
+  /// face) even without crease_strips, which stop it anyway. Alone it measured worse than the
+  /// paper's smoothing on closed CAD parts (docs/real-parts.md): a face's edge then gets only
+  /// half a footprint, like a boundary without its strip. Concave creases are always smoothed
+  /// across: the tilt keeps the guns clear of the other wall.
   bool crease_directions = false;
   /// Extra guns along convex creases, aimed along the bisector of the two faces' normals, one
   /// per gun spacing of each level (guns.h add_crease_guns).
