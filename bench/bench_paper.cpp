@@ -63,6 +63,7 @@ int main(int argc, char** argv) {
       for (SolverKind kind : {SolverKind::kLbfgsb, SolverKind::kDescent}) {
         PlanOptions o;
         o.solver = kind;
+        o.wls_judge_factor = 0;  // the paper's rule, as its Table 1 was made (docs/solvers.md)
         const double t0 = now();
         const PlanResult r = run(mesh, o);
         const Paper p = kTable1.at(name);
@@ -210,6 +211,7 @@ int main(int argc, char** argv) {
     const Mesh mesh = generate_shape(Shape::kHill);
     PlanOptions o;
     o.wls_rounds = 5;
+    o.wls_judge_factor = 0;  // the paper's rule: the rounds judged at the samples
     const PlanResult r = run(mesh, o);
     std::ofstream csv(dir + "/fig5.csv");
     csv << "round,interior_mean_pct,interior_max_pct,objective\n";

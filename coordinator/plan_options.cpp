@@ -101,6 +101,10 @@ void add_solver_options(CLI::App& app, PlanArguments& a) {
   app.add_option("--max-iterations", p.max_iterations, "iteration limit per solve (default: descent 500, lbfgsb 200)");
   app.add_option("--wls-rounds", p.wls_rounds, "weighted least squares rounds on the finest level")->capture_default_str();
   app.add_option("--wls-iterations", p.wls_max_iterations, "iteration limit per weighted round")->capture_default_str();
+  app.add_option("--wls-judge", p.wls_judge_factor,
+                 "judge the weighted rounds on an independent point set of spacing sample-spacing / F; 0: at the "
+                 "samples, as the paper")
+      ->capture_default_str();
   app.add_option("--relative-decrease", p.relative_decrease,
                  "stop when Z fell by less than this (relative) over 10 iterations; default: descent 1e-7, lbfgsb 1e-5");
   app.add_option("--extend-boundary", p.extend_boundary_mm,

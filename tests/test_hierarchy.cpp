@@ -85,14 +85,47 @@ TEST(Hierarchy, LevelsAreSolvedCoarseToFineWithTheCorrectionsReported) {
 }
 
 TEST(Hierarchy, WeightedRoundsLowerTheHillsMaximumError) {
-  // Fig. 5: plain least squares smooths the hill out; the weighted rounds bring the maximum down.
-  const PlanResult r = plan(generate_shape(Shape::kHill), coarse_options(SolverKind::kLbfgsb, 2, 3));
+  // Fig. 5: plain least squares smooths the hill out; the weighted rounds bring the maximum at
+  // the samples down (judged at the samples, as the paper does).
+  PlanOptions o = coarse_options(SolverKind::kLbfgsb, 2, 3);
+  o.wls_judge_factor = 0;
+  const PlanResult r = plan(generate_shape(Shape::kHill), o);
   ASSERT_GE(r.hierarchy.wls.size(), 2u);
   const double plain = r.hierarchy.wls[0].interior_max_abs_rel_error;
   const double kept = r.hierarchy.wls[static_cast<size_t>(r.hierarchy.kept_round)].interior_max_abs_rel_error;
   EXPECT_GT(r.hierarchy.kept_round, 0);
   EXPECT_LT(kept, 0.9 * plain);
   EXPECT_NEAR(r.samples.inner.max_abs_rel_error, kept, 0.2 * kept);  // the kept round is what is reported
+}
+
+TEST(Hierarchy, WeightedRoundsJudgedBetweenTheSamplesKeepTheRoundBestThere) {
+  // The rounds lower the maximum at the samples (above); between them it may grow (the hat:
+  // hierarchy.h, JudgeSet). Judged on an independent point set, the round kept is the one best
+  // there, and the dense set is drawn independently of both.
+  PlanOptions paper = coarse_options(SolverKind::kLbfgsb, 2, 3);
+  paper.dense_factor = 2;
+  paper.wls_judge_factor = 0;
+  PlanOptions judged = paper;
+  judged.wls_judge_factor = 1.5;
+  const Mesh hill = generate_shape(Shape::kHill);
+  const PlanResult a = plan(hill, paper), b = plan(hill, judged);
+  ASSERT_GE(a.hierarchy.wls.size(), 2u);
+  EXPECT_FALSE(a.hierarchy.wls[0].judged_apart);
+  ASSERT_GE(b.hierarchy.wls.size(), 2u);
+  for (const WlsRound& w : b.hierarchy.wls) EXPECT_TRUE(w.judged_apart);
+  // The kept round is the last one before the judge's maximum stopped improving.
+  const auto& rounds = b.hierarchy.wls;
+  const size_t kept = static_cast<size_t>(b.hierarchy.kept_round);
+  for (size_t k = 0; k < rounds.size(); ++k)
+    EXPECT_LE(rounds[kept].interior_max_abs_rel_error, rounds[k].interior_max_abs_rel_error) << "round " << k;
+  // The judge's figures are not the samples': round 0's differs from what the samples say.
+  EXPECT_NE(rounds[0].interior_max_abs_rel_error, a.hierarchy.wls[0].interior_max_abs_rel_error);
+  // Here the judge stops where the paper's rule goes on (the hill's rounds fit the samples), and
+  // at the samples the paper's rule then wins its own measure. Whether it wins between them is
+  // the benchmark's question (bench/real_parts.sh): at these densities both are within 0.1 %.
+  EXPECT_LT(b.hierarchy.kept_round, a.hierarchy.kept_round);
+  EXPECT_LT(a.samples.inner.max_abs_rel_error, b.samples.inner.max_abs_rel_error);
+  EXPECT_NEAR(b.dense.inner.mean_abs_rel_error, a.dense.inner.mean_abs_rel_error, 0.001);
 }
 
 TEST(Hierarchy, HierarchicalDescentEndsAtOrBelowPlainDescentOnTheHill) {

@@ -92,6 +92,8 @@ BudgetEstimate estimate_budget(const Mesh& mesh, const MeshTopology& topo, const
   const double s = o.sample_spacing_mm;
   b.samples = std::round(b.area_mm2 / (s * s));
   b.dense_samples = o.dense_factor > 0 ? std::round(b.area_mm2 / (s * s) * o.dense_factor * o.dense_factor) : 0;
+  if (o.wls_judge_factor > 0 && o.wls_rounds > 0 && o.solver != SolverKind::kNone)
+    b.judge_samples = std::round(b.area_mm2 / (s * s) * o.wls_judge_factor * o.wls_judge_factor);
 
   const double gun_area = b.area_mm2 + b.strip_area_mm2;
   const double r = o.distance_max_mm * std::tan(o.deposition.opening_angle_deg * std::numbers::pi / 180);
@@ -108,13 +110,15 @@ BudgetEstimate estimate_budget(const Mesh& mesh, const MeshTopology& topo, const
       b.guns_per_footprint = per_point;
     }
   }
-  b.pairs_solve = b.samples * b.guns_per_footprint;
+  // During the weighted rounds the judge set's pairs are held beside the samples'.
+  b.pairs_solve = (b.samples + b.judge_samples) * b.guns_per_footprint;
   const double final_points = std::max({b.samples, b.dense_samples, b.vertices});
   b.pairs_final = final_points * b.guns_per_footprint;
-  b.pairs_total += (b.samples + b.dense_samples + b.vertices) * b.guns_per_footprint;
+  b.pairs_total += (b.samples + b.dense_samples + b.judge_samples + b.vertices) * b.guns_per_footprint;
 
   const double probes = probes_for(b.boundary_mm, s) + probes_for(b.boundary_mm, o.gun_spacing_mm);
-  const double resident = kFixedBytes + kBytesPerTriangle * b.triangles + kBytesPerPoint * (b.samples + b.dense_samples) +
+  const double resident = kFixedBytes + kBytesPerTriangle * b.triangles +
+                          kBytesPerPoint * (b.samples + b.dense_samples + b.judge_samples) +
                           kBytesPerGun * b.guns_all_levels + kBytesPerProbe * probes;
   b.bytes = resident + std::max(kBytesPerSolvePair * b.pairs_solve, kBytesPerFinalPair * b.pairs_final);
 

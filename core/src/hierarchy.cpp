@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <cmath>
 #include <sstream>
 
@@ -63,7 +64,8 @@ bool HierarchyOptions::validate(std::string* error) const {
 
 WlsOutcome weighted_rounds(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, const std::vector<std::uint8_t>& interior,
                            Eigen::VectorXd w, const SolverSummary& first, int rounds, const HierarchyOptions& opt,
-                           const Bounds& bounds, const std::function<bool(int, const IterationRecord&)>& report) {
+                           const Bounds& bounds, const std::function<bool(int, const IterationRecord&)>& report,
+                           const RoundJudge& judge) {
   const Eigen::VectorXd& S = obj.target();
   // The samples the caller weighs (its reach rule) that some pair reaches.
   std::vector<std::uint8_t> reach = reached(obj.pairs(), obj.num_samples());
@@ -75,7 +77,8 @@ WlsOutcome weighted_rounds(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& 
   obj.set_weights(w);
   Eigen::VectorXd a = obj.thickness(d, t);
   auto interior_errors = [&](WlsRound& r) {
-    const ErrorStats st = error_stats(relative_errors(a, S), inner);
+    r.judged_apart = static_cast<bool>(judge);
+    const ErrorStats st = judge ? judge(d, t) : error_stats(relative_errors(a, S), inner);
     r.interior_mean_abs_rel_error = st.mean_abs_rel_error;
     r.interior_max_abs_rel_error = st.max_abs_rel_error;
   };
@@ -142,7 +145,8 @@ void transfer_level(const Points& from_base, const Eigen::VectorXd& from_d, cons
 
 HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& samples,
                                 const std::vector<GunLevel>& levels, const VisibilityFn& visibility,
-                                const HierarchyOptions& opt, const ProgressFn& progress, const LevelStart* start) {
+                                const HierarchyOptions& opt, const ProgressFn& progress, const LevelStart* start,
+                                const JudgeSet* judge) {
   HierarchyResult result;
   const int nlev = static_cast<int>(levels.size());
   const bool solving = opt.solver.kind != SolverKind::kNone;
@@ -232,9 +236,31 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     }
 
     if (l == nlev - 1) {
-      WlsOutcome w = weighted_rounds(obj, d, t, interior, level_weights, rep.solve,
-                                     solving ? opt.wls_rounds : 0, opt, bounds,
-                                     [&](int round, const IterationRecord& r) { return report("wls", round, r); });
+      const int rounds = solving ? opt.wls_rounds : 0;
+      RoundJudge judge_round;
+      std::optional<Objective> jobj;
+      std::vector<std::uint8_t> judged;
+      if (judge && rounds > 0) {
+        // Pairs over each gun's whole interval (as the samples'), so they hold for every round.
+        PairSet jpairs = judge->visibility(level, d, nullptr);
+        const std::vector<std::uint8_t> jreach = reachable_samples(
+            model, judge->position, judge->normal, level.base, level.direction, bounds.d_lo, bounds.d_hi, bounds.d_min,
+            bounds.d_max, jpairs, opt.reach_min_fraction * nominal_influence(model, d_mid));
+        judged.resize(jreach.size());
+        for (size_t i = 0; i < judged.size(); ++i)
+          judged[i] = jreach[i] && judge->interior[i] && judge->target_mm[static_cast<Index>(i)] > 0;
+        if (std::find(judged.begin(), judged.end(), 1) != judged.end()) {
+          jobj.emplace(model, judge->position, judge->normal, judge->target_mm, level.base, level.direction,
+                       std::move(jpairs), opt.objective);
+          judge_round = [&](const Eigen::VectorXd& dd, const Eigen::VectorXd& tt) {
+            return error_stats(relative_errors(jobj->thickness(dd, tt), judge->target_mm), judged);
+          };
+        }
+      }
+      WlsOutcome w = weighted_rounds(obj, d, t, interior, level_weights, rep.solve, rounds, opt, bounds,
+                                     [&](int round, const IterationRecord& r) { return report("wls", round, r); },
+                                     judge_round);
+      if (jobj) result.pair_evaluations += jobj->pair_evaluations();
       result.wls = std::move(w.rounds);
       result.kept_round = w.kept_round;
       result.weights = std::move(w.weights);

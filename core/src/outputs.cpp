@@ -88,6 +88,7 @@ json parameters_json(const PlanOptions& o) {
           {"max_iterations", o.max_iterations >= 0 ? o.max_iterations : default_max_iterations(o.solver)},
           {"relative_decrease", o.relative_decrease >= 0 ? o.relative_decrease : default_relative_decrease(o.solver)},
           {"wls_rounds", o.wls_rounds},
+          {"wls_judge_factor", o.wls_judge_factor},
           {"wls_max_iterations", o.wls_max_iterations},
           {"visibility", o.visibility},
           {"extend_boundary_mm", o.strip_width_mm()},
@@ -406,7 +407,8 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
     wls.push_back({{"round", w.round},
                    {"solve", summary_json(w.solve)},
                    {"interior_mean_abs_rel_error", w.interior_mean_abs_rel_error},
-                   {"interior_max_abs_rel_error", w.interior_max_abs_rel_error}});
+                   {"interior_max_abs_rel_error", w.interior_max_abs_rel_error},
+                   {"judged_on", w.judged_apart ? "judge set" : "samples"}});
     if (w.round > 0) history.push_back({{"level", r.hierarchy.levels.back().level}, {"phase", "wls"}, {"round", w.round}, {"z", w.solve.history}});
   }
   rep["objective_history"] = history;
@@ -457,7 +459,8 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                               for (const WlsRound& w : dr.global_wls)
                                 a.push_back({{"round", w.round},
                                              {"solve", summary_json(w.solve)},
-                                             {"interior_max_abs_rel_error", w.interior_max_abs_rel_error}});
+                                             {"interior_max_abs_rel_error", w.interior_max_abs_rel_error},
+                   {"judged_on", w.judged_apart ? "judge set" : "samples"}});
                               return a;
                             }()},
                            {"global_kept_round", dr.global_kept_round},

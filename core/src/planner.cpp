@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <sstream>
 
 #include "sprayplan/budget.h"
@@ -22,7 +23,7 @@ namespace sprayplan {
 namespace {
 
 // Streams of the one user seed: each point set draws from its own.
-constexpr std::uint64_t kSampleStream = 1, kDenseStream = 2;
+constexpr std::uint64_t kSampleStream = 1, kDenseStream = 2, kJudgeStream = 3;
 
 VisibilityOptions visibility_options(const PlanOptions& o, double d_min, double d_max) {
   VisibilityOptions v;
@@ -288,6 +289,8 @@ bool PlanOptions::validate(std::string* error) const {
     why << "turk_iterations must lie in [0, 10000], got " << turk_iterations;
   } else if (!(dense_factor == 0 || (dense_factor >= 1 && dense_factor <= 8))) {
     why << "dense_factor must be 0 (off) or lie in [1, 8], got " << dense_factor;
+  } else if (!(wls_judge_factor == 0 || (wls_judge_factor >= 0.5 && wls_judge_factor <= 4))) {
+    why << "wls_judge_factor must be 0 (judge at the samples) or lie in [0.5, 4], got " << wls_judge_factor;
   } else if (!positive(unit_scale, "unit_scale")) {
   } else if (units != "mm" && units != "cm" && units != "m" && units != "in") {
     why << "units must be mm, cm, m or in, got '" << units << "'";
@@ -493,10 +496,30 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
     visibility_seconds += seconds_since(t0);
     return p;
   };
+  // The weighted rounds' judge: a point set of its own seed stream, so that the dense set stays
+  // an independent check of what the rounds chose.
+  std::optional<EvaluatedPoints> judge_points;
+  std::optional<SampleIndex> judge_index;
+  std::optional<JudgeSet> judge;
+  if (o.wls_judge_factor > 0 && o.wls_rounds > 0 && o.solver != SolverKind::kNone && !r.mesh.has_mask()) {
+    Timer timer{r, "judge set"};
+    judge_points = make_point_set(r, o.sample_spacing_mm / o.wls_judge_factor, kJudgeStream, 2);
+    judge_index.emplace(judge_points->points.position, judge_points->points.normal);
+    judge.emplace(JudgeSet{judge_points->points.position, judge_points->points.normal, judge_points->target_mm,
+                           judge_points->interior,
+                           [&](const GunLevel& level, const Eigen::VectorXd& d, VisibilitySummary* summary) {
+                             const auto t0 = Clock::now();
+                             PairSet p = compute_visibility(*judge_index, level.base, level.direction, d, vis,
+                                                            *setup.backend, summary, level.interval);
+                             visibility_seconds += seconds_since(t0);
+                             return p;
+                           }});
+  }
   {
     const auto t0 = Clock::now();
     notice(progress, "optimisation");
-    r.hierarchy = solve_hierarchy(*r.model, solved, setup.levels, visibility, o.hierarchy(), progress);
+    r.hierarchy = solve_hierarchy(*r.model, solved, setup.levels, visibility, o.hierarchy(), progress, nullptr,
+                                  judge ? &*judge : nullptr);
     const double total = seconds_since(t0);
     r.timings_s.emplace_back("visibility", visibility_seconds);
     r.timings_s.emplace_back("optimisation", total - visibility_seconds);

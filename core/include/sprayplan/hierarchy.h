@@ -20,6 +20,7 @@
 #include "sprayplan/guns.h"
 #include "sprayplan/objective.h"
 #include "sprayplan/solver.h"
+#include "sprayplan/statistics.h"
 #include "sprayplan/visibility.h"
 
 namespace sprayplan {
@@ -72,6 +73,7 @@ struct WlsRound {
   SolverSummary solve;
   double interior_mean_abs_rel_error = 0;
   double interior_max_abs_rel_error = 0;
+  bool judged_apart = false;  // the two figures are the judge set's, not the samples'
 };
 
 struct HierarchyResult {
@@ -104,13 +106,28 @@ struct LevelStart {
   double scale = 1;
 };
 
+/// A point set drawn independently of the samples (targets, interior mask and the visibility
+/// of its points) that judges the weighted rounds in their place. Judged at the samples, each
+/// round lowers the maximum the solver sees while the error between the samples grows: on the
+/// hat section round 2 was kept at the samples' interior maximum 3.9 % (round 0: 5.6 %), with a
+/// dense mean of 1.07 % and maximum 9.3 %, against 0.86 % and 8.1 % for round 0.
+struct JudgeSet {
+  const Points& position;
+  const Points& normal;
+  const Eigen::VectorXd& target_mm;
+  const std::vector<std::uint8_t>& interior;
+  VisibilityFn visibility;
+};
+
 /// With options.solver.kind == kNone, only the finest level is set up (the initial cover).
 /// With `start`, levels[0] is treated as a transferred level (scale, global and per-gun
-/// correction, solve) instead of starting from the paper's initialisation.
+/// correction, solve) instead of starting from the paper's initialisation. With `judge`, the
+/// weighted rounds are kept while the interior maximum over the judge's points (reachable by
+/// the same rule) improves, instead of over the samples'.
 HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& samples,
                                 const std::vector<GunLevel>& levels, const VisibilityFn& visibility,
                                 const HierarchyOptions& options, const ProgressFn& progress = {},
-                                const LevelStart* start = nullptr);
+                                const LevelStart* start = nullptr, const JudgeSet* judge = nullptr);
 
 struct WlsOutcome {
   std::vector<WlsRound> rounds;  // rounds[0] is `first`, the solve before any reweighting
@@ -122,11 +139,14 @@ struct WlsOutcome {
 /// with weights `w`: w_i ← w_i·|S_i − A_i|, clamped, renormalised, solved again warm-started,
 /// while the interior maximum error improves (at most `rounds`); d, t end at the best round.
 /// Samples that no gun reaches (no pair) keep weight 0 and stay out of the maximum: their
-/// error is not the solver's to fix.
+/// error is not the solver's to fix. With `judge`, a round's interior figures are what it
+/// returns for (d, t) (an independent point set's), not the samples'.
+using RoundJudge = std::function<ErrorStats(const Eigen::VectorXd& d, const Eigen::VectorXd& t)>;
 WlsOutcome weighted_rounds(Objective& objective, Eigen::VectorXd& d, Eigen::VectorXd& t,
                            const std::vector<std::uint8_t>& interior, Eigen::VectorXd w, const SolverSummary& first,
                            int rounds, const HierarchyOptions& options, const Bounds& bounds,
-                           const std::function<bool(int, const IterationRecord&)>& report = {});
+                           const std::function<bool(int, const IterationRecord&)>& report = {},
+                           const RoundJudge& judge = {});
 
 /// Shepard transfer of d and t from one level's guns to another's base points (k nearest).
 void transfer_level(const Points& from_base, const Eigen::VectorXd& from_d, const Eigen::VectorXd& from_t,

@@ -85,6 +85,11 @@ struct PlanOptions {
   double relative_decrease = -1;
   int wls_rounds = 5;
   int wls_max_iterations = 50;       // per weighted round (warm-started)
+  /// The weighted rounds are judged on an independent point set of spacing
+  /// sample_spacing_mm / wls_judge_factor: a round is kept while the interior maximum there
+  /// improves. 0: judged at the samples, as the paper does (the solver then chases the samples'
+  /// maximum while the error between them grows). A plan with a mask is judged at the samples.
+  double wls_judge_factor = 1.5;
   std::string visibility = "embree";  // "embree" or "egl"
   double extend_boundary_mm = -1;     // strip width; < 0: the footprint radius R; 0: off
   std::uint64_t seed = 1;
