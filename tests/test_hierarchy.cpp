@@ -64,6 +64,12 @@ TEST(Hierarchy, NoSamplesOrNoGunsDoNotCrash) {
     const HierarchyResult b =
         solve_hierarchy(model, {p.samples.position, p.samples.normal, p.target, interior}, {empty}, none, h);
     EXPECT_EQ(b.guns.size(), 0);
+    // A judge set without points (or with none reachable) leaves the rounds to the samples.
+    const JudgeSet nobody{no_points, no_points, no_target, no_flags, none};
+    const HierarchyResult c = solve_hierarchy(model, {p.samples.position, p.samples.normal, p.target, interior},
+                                              {p.guns}, none, h, {}, nullptr, &nobody);
+    EXPECT_EQ(c.guns.size(), p.guns.size());
+    for (const WlsRound& w : c.wls) EXPECT_FALSE(w.judged_apart);
   }
 }
 
