@@ -59,6 +59,13 @@ void add_coordinator_command(CLI::App& app, CoordinatorArguments& a, std::string
       ->capture_default_str();
   c->add_option("--patch-timeout", a.patch_timeout_s, "reassign a patch silent this many seconds (0: never)")
       ->capture_default_str();
+  c->add_option("--ack-timeout", a.ack_timeout_s,
+                 "a worker must take up an assignment within this many seconds, else the patch goes to another "
+                 "and that worker is passed over for the job")
+      ->capture_default_str();
+  c->add_option("--max-worker-lease", a.max_worker_lease_s,
+                "ignore workers whose liveliness lease is longer (s): bounds how long a dead worker goes unnoticed")
+      ->capture_default_str();
   c->add_option("--job-id", a.job_id, "job id (default: from the time and process id)");
   c->add_option("--config", config, "JSON file of options (keys are the long option names)");
   *command = c;

@@ -25,6 +25,8 @@ struct CoordinatorArguments {
   int min_workers = 1;
   double worker_wait_s = 60;
   double patch_timeout_s = 0;
+  double ack_timeout_s = 10;
+  double max_worker_lease_s = 2;
   std::string job_id;
   double lease_s = 2.0;
 };

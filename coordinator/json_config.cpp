@@ -48,6 +48,12 @@ std::string as_text(const nlohmann::json& x, const std::string& where) {
 void apply_json_config(CLI::App& command, const std::string& path) {
   std::ifstream in(path);
   if (!in) throw usage_error("cannot read config file '" + path + "'");
+  std::ostringstream text;
+  text << in.rdbuf();
+  apply_json_options(command, text.str(), "config file '" + path + "'");
+}
+
+void apply_json_options(CLI::App& command, const std::string& text, const std::string& source) {
   nlohmann::json j;
   bool too_deep = false;
   const nlohmann::json::parser_callback_t limit_depth = [&too_deep](int depth, nlohmann::json::parse_event_t event,
@@ -61,17 +67,17 @@ void apply_json_config(CLI::App& command, const std::string& path) {
     return true;
   };
   try {
-    j = nlohmann::json::parse(in, limit_depth);
+    j = nlohmann::json::parse(text, limit_depth);
   } catch (const nlohmann::json::exception& e) {
-    throw usage_error("config file '" + path + "' is not valid JSON: " + printable(e.what()));
+    throw usage_error(source + " is not valid JSON: " + printable(e.what()));
   } catch (const Error&) {
     if (!too_deep) throw;
-    throw usage_error("config file '" + path + "' nests objects or arrays more than " + std::to_string(kMaxDepth) +
+    throw usage_error(source + " nests objects or arrays more than " + std::to_string(kMaxDepth) +
                       " deep; it must be one object of option names and values");
   }
-  if (!j.is_object()) throw usage_error("config file '" + path + "' must hold one JSON object of option names and values");
+  if (!j.is_object()) throw usage_error(source + " must hold one JSON object of option names and values");
   for (auto it = j.begin(); it != j.end(); ++it) {
-    const std::string where = "config file '" + path + "' key '" + it.key() + "'";
+    const std::string where = source + " key '" + it.key() + "'";
     CLI::Option* opt = command.get_option_no_throw("--" + it.key());
     if (!opt || it.key() == "config")
       throw usage_error(where + ": no such option of 'sprayplan " + command.get_name() + "'");

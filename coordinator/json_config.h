@@ -9,5 +9,7 @@
 namespace sprayplan::cli {
 
 void apply_json_config(CLI::App& command, const std::string& path);
+/// The same from JSON text (a service's job request); `source` names it in messages.
+void apply_json_options(CLI::App& command, const std::string& text, const std::string& source);
 
 }  // namespace sprayplan::cli

@@ -11,6 +11,7 @@
 #include "sprayplan/dist/coordinator.h"
 #include "plan_options.h"
 #include "progress.h"
+#include "serve_command.h"
 #include "sprayplan/budget.h"
 #include "sprayplan/error.h"
 #include "sprayplan/mesh_io.h"
@@ -102,6 +103,12 @@ int run(int argc, char** argv) {
   CLI::App* coord = nullptr;
   add_coordinator_command(app, coord_args, workpiece, out_dir, config, &coord);
 
+  ServeArguments serve_args;
+  SubmitArguments submit_args;
+  JobsArguments jobs_args;
+  CancelArguments cancel_args;
+  const ServiceCommands service = add_service_commands(app, serve_args, submit_args, jobs_args, cancel_args);
+
   CalibrateArguments calibrate_args;
   CLI::App* calibrate = nullptr;
   add_calibrate_command(app, calibrate_args, &calibrate);
@@ -155,6 +162,10 @@ int run(int argc, char** argv) {
   }
 
   if (worker->parsed()) return run_worker(worker_args);
+  if (service.serve->parsed()) return run_serve(serve_args);
+  if (service.submit->parsed()) return run_submit(submit_args, *service.submit);
+  if (service.jobs->parsed()) return run_jobs(jobs_args);
+  if (service.cancel->parsed()) return run_cancel(cancel_args);
   if (calibrate->parsed()) return run_calibrate(calibrate_args, joined(argc, argv));
 
   const bool is_plan = plan->parsed(), is_coord = coord->parsed();
@@ -178,6 +189,7 @@ int run(int argc, char** argv) {
     dds.domain_id = coord_args.domain;
     dds.profile_file = coord_args.profile;
     dds.lease_s = coord_args.lease_s;
+    dds.max_worker_lease_s = coord_args.max_worker_lease_s;
     dds.participant_name = "sprayplan coordinator";
     std::string why;
     if (!dds.validate(&why)) throw usage_error(why);
@@ -189,6 +201,7 @@ int run(int argc, char** argv) {
     co.min_workers = coord_args.min_workers;
     co.worker_wait_s = coord_args.worker_wait_s;
     co.patch_timeout_s = coord_args.patch_timeout_s;
+    co.ack_timeout_s = coord_args.ack_timeout_s;
     co.job_id = coord_args.job_id;
     co.transport_name = "fast-dds";
     if (!co.validate(&why)) throw usage_error(why);

@@ -55,9 +55,17 @@ struct DdsOptions {
   int domain_id = 0;         // 0–232; each test and each independent cell uses its own
   std::string profile_file;  // empty: the built-in localhost profile
   std::string participant_name;  // shown by DDS tools; default "sprayplan coordinator"/"sprayplan worker <id>"
-  /// Participant lease and status writer liveliness, s; announcements every lease/4. A worker
-  /// that dies without leaving is marked alive = false after about this long.
+  /// Status writer liveliness, s; announcements every lease/4. A worker that dies without leaving
+  /// is marked alive = false after about this long.
   double lease_s = 2.0;
+  /// How long a silent participant keeps its matches (s): longer than a pause a peer should
+  /// survive (a SIGSTOP, a short network gap), since Fast DDS 2.9 may not re-match a dropped peer.
+  double participant_lease_s = 20.0;
+  /// Coordinator side: the longest liveliness lease a worker may offer, and how long a worker's
+  /// death goes unnoticed (Fast DDS 2.9 times a writer's liveliness by the reader's requested
+  /// lease). A worker with a longer one (a --lease 3600) does not match and is never used, so the
+  /// coordinator's policy, not the worker's, bounds it (offered lease <= requested lease).
+  double max_worker_lease_s = 2;
   bool validate(std::string* error) const;
 };
 

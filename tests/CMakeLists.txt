@@ -18,7 +18,7 @@ target_compile_definitions(sprayplan_tests PRIVATE
 # The DDS transport tests (DdsTransport.*; DdsHelper.* are their child processes' entry points)
 # run as one entry inside a loopback-only network namespace where `ip netns` is permitted.
 gtest_discover_tests(sprayplan_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
-                     TEST_FILTER "-DdsTransport.*:DdsHelper.*:MultiProcess.*")
+                     TEST_FILTER "-DdsTransport.*:DdsHelper.*:MultiProcess.*:Service.*")
 add_test(NAME dds_transport_netns
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
                  --gtest_filter=DdsTransport.*)
@@ -28,3 +28,8 @@ add_test(NAME multiprocess_netns
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
                  --gtest_filter=MultiProcess.*)
 set_tests_properties(multiprocess_netns PROPERTIES TIMEOUT 600)
+# The job service (serve, worker, submit, jobs, cancel as processes), likewise isolated.
+add_test(NAME service_netns
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
+                 --gtest_filter=Service.*)
+set_tests_properties(service_netns PROPERTIES TIMEOUT 600)

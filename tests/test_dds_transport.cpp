@@ -394,6 +394,23 @@ TEST(DdsHelper, WorkerProcess) {
   }
 }
 
+// The child coordinator: publishes one job and its task, then waits for SIGKILL (or 30 s).
+TEST(DdsHelper, CoordinatorProcess) {
+  if (!env("SPRAYPLAN_DDS_HELPER_COORDINATOR_DOMAIN")) GTEST_SKIP() << "child process entry point";
+  eprosima::fastrtps::LibrarySettingsAttributes s;
+  s.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(s);
+  DdsOptions o;
+  o.domain_id = std::atoi(env("SPRAYPLAN_DDS_HELPER_COORDINATOR_DOMAIN"));
+  o.participant_lease_s = 3;  // so that its death is noticed within seconds
+  auto c = make_dds_coordinator_transport(o);
+  c->publish_job(make_job("orphan"));
+  c->publish_task(make_task("orphan", 0, 100));
+  const pid_t parent = getppid();
+  const auto t0 = Clock::now();
+  while (since(t0) < 30 && getppid() == parent) std::this_thread::sleep_for(100ms);
+}
+
 // The child that loads one profile file (exit 0: loads and has the participant profile).
 TEST(DdsHelper, LoadProfile) {
   if (!env("SPRAYPLAN_DDS_HELPER_PROFILE")) GTEST_SKIP() << "child process entry point";
@@ -750,6 +767,66 @@ TEST_F(DdsTransport, EndJobDisposesOnTheWorkers) {
   // The same id published again is a new job.
   coord->publish_job(make_job("job-e"));
   EXPECT_TRUE(eventually([&] { return !worker->job_ended("job-e") && worker->job("job-e"); }, 3));
+}
+
+// Red team: both workers SIGSTOP'd for 5 s were never counted alive again after SIGCONT.
+TEST_F(DdsTransport, AStoppedWorkerProcessIsAliveAgainAfterItResumes) {
+  auto coord = make_dds_coordinator_transport(options(20));
+  const pid_t child = spawn_helper("DdsHelper.WorkerProcess",
+                                   {"SPRAYPLAN_DDS_HELPER_DOMAIN=" + std::to_string(options(20).domain_id),
+                                    "SPRAYPLAN_DDS_HELPER_WORKER_ID=sleeper"});
+  ASSERT_GT(child, 0);
+  ASSERT_TRUE(eventually([&] { return worker_alive(*coord, "sleeper"); }, 10));
+  ::kill(child, SIGSTOP);
+  const bool lost = eventually([&] { return !worker_alive(*coord, "sleeper"); }, 6);
+  std::this_thread::sleep_for(1500ms);  // stopped ~3.5 s: past the liveliness lease, within the participant's
+  ::kill(child, SIGCONT);
+  const auto t0 = Clock::now();
+  const bool back = eventually([&] { return worker_alive(*coord, "sleeper"); }, 8);
+  const double back_s = since(t0);
+  ::kill(child, SIGKILL);
+  wait_exit(child);
+  EXPECT_TRUE(lost);
+  EXPECT_TRUE(back);
+  std::printf("SIGSTOP'd worker: lost, then alive again %.3f s after SIGCONT\n", back_s);
+  if (std::filesystem::exists("/usr/bin/fastdds")) (void)std::system("fastdds shm clean >/dev/null 2>&1");
+}
+
+// Red team: a worker's own --lease 3600 decided how long its death went unnoticed.
+TEST_F(DdsTransport, AWorkerOfferingALongerLeaseThanTheCoordinatorsBoundIsNotUsed) {
+  DdsOptions co = options(21);
+  co.max_worker_lease_s = 5;
+  auto coord = make_dds_coordinator_transport(co);
+  DdsOptions lazy = options(21);
+  lazy.lease_s = 60;
+  auto long_lease = make_dds_worker_transport(lazy, "long-lease");
+  auto short_lease = make_dds_worker_transport(options(21), "short-lease");
+  long_lease->publish_status(make_status("long-lease"));
+  short_lease->publish_status(make_status("short-lease"));
+  ASSERT_TRUE(eventually([&] { return worker_alive(*coord, "short-lease"); }, 5));
+  std::this_thread::sleep_for(1s);
+  long_lease->publish_status(make_status("long-lease"));
+  EXPECT_FALSE(eventually([&] { return find_worker(*coord, "long-lease").has_value(); }, 1.5));
+  std::string why;
+  co.max_worker_lease_s = 61;
+  EXPECT_FALSE(co.validate(&why));
+  EXPECT_NE(why.find("max_worker_lease_s"), std::string::npos) << why;
+}
+
+// Red team: after the coordinator died, workers kept the dead job's data in memory for good.
+TEST_F(DdsTransport, AKilledCoordinatorsJobDataIsDroppedByTheWorkers) {
+  auto worker = make_dds_worker_transport(options(22), "w11");
+  const pid_t child = spawn_helper("DdsHelper.CoordinatorProcess",
+                                   {"SPRAYPLAN_DDS_HELPER_COORDINATOR_DOMAIN=" + std::to_string(options(22).domain_id)});
+  ASSERT_GT(child, 0);
+  ASSERT_TRUE(eventually([&] { return worker->job("orphan") && worker->task("orphan", 0); }, 10));
+  ::kill(child, SIGKILL);
+  wait_exit(child);
+  const auto t0 = Clock::now();
+  EXPECT_TRUE(eventually([&] { return !worker->job("orphan") && !worker->task("orphan", 0); }, 8));
+  std::printf("killed coordinator: its job's data dropped by the worker after %.3f s (its participant lease 3 s)\n", since(t0));
+  EXPECT_FALSE(worker->job_ended("orphan"));  // not ended: a coordinator that comes back may resume it
+  if (std::filesystem::exists("/usr/bin/fastdds")) (void)std::system("fastdds shm clean >/dev/null 2>&1");
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // Fast DDS (tests/test_dds_*.cpp and the multi-process tests).
 #include <gtest/gtest.h>
 
+#include <map>
 #include <thread>
 
 #include "sprayplan/dist/coordinator.h"
@@ -226,6 +227,99 @@ TEST(Distribution, NoWorkerIsAnEnvironmentError) {
     EXPECT_EQ(e.kind(), ErrorKind::kEnvironment);
     EXPECT_NE(std::string(e.what()).find("worker"), std::string::npos);
   }
+}
+
+// Red team: the same job id reused with other content (another opening angle) was served from
+// the workers' cache of the first job and gave a wrong cover with exit 0.
+TEST(Distribution, TheSameJobIdWithOtherContentIsAnotherJob) {
+  PlanOptions o = small_options();
+  PlanOptions wide = o;
+  wide.deposition.opening_angle_deg = 25;
+  CoordinatorOptions co;
+  co.patches = 2;
+  const PlanResult reference = run_in_process(small_plane(), wide, 2, co);
+  Cluster c;  // the same workers serve both jobs
+  c.add_worker("a");
+  c.add_worker("b");
+  co.job_id = "reused";
+  co.min_workers = 2;
+  auto side = c.hub->coordinator();
+  const PlanResult first = Coordinator(*side, co).run(small_plane(), o);
+  const PlanResult second = Coordinator(*side, co).run(small_plane(), wide);
+  EXPECT_EQ(first.distribution.job_id, "reused");
+  EXPECT_EQ(second.distribution.job_id, "reused");
+  EXPECT_NE(first.distribution.job_key, second.distribution.job_key);
+  EXPECT_EQ(second.distribution.job_key.rfind("reused~", 0), 0u) << second.distribution.job_key;
+  EXPECT_EQ(second.guns.distance_mm, reference.guns.distance_mm);
+  EXPECT_EQ(second.guns.time_s, reference.guns.time_s);
+  EXPECT_NE(first.guns.time_s, second.guns.time_s);
+}
+
+TEST(Distribution, FinishedPatchesAreReusedAndOnlyTheRestIsSolved) {
+  const PlanOptions o = small_options();
+  CoordinatorOptions co;
+  co.patches = 4;
+  co.job_id = "resume";
+  std::map<int, PatchResult> done;
+  co.on_patch_done = [&](const PatchResult& r) { done[r.patch_id] = r; };
+  const PlanResult full = run_in_process(small_plane(), o, 2, co);
+  ASSERT_EQ(done.size(), 4u);
+  co.on_patch_done = {};
+  // As after a crash with patches 1 and 3 journaled.
+  co.reuse = {{1, done[1]}, {3, done[3]}};
+  Cluster c;
+  c.add_worker("a");
+  Meddler counting(c.hub->coordinator());
+  const PlanResult resumed = Coordinator(counting, co).run(small_plane(), o);
+  EXPECT_EQ(resumed.distribution.patches_reused, 2);
+  EXPECT_EQ(counting.assignments, 2);  // only patches 0 and 2 were solved again
+  EXPECT_EQ(resumed.guns.distance_mm, full.guns.distance_mm);
+  EXPECT_EQ(resumed.guns.time_s, full.guns.time_s);
+  // A journaled result of other content (another opening angle) is not this job's: solved anew.
+  PlanOptions wide = o;
+  wide.deposition.opening_angle_deg = 25;
+  const PlanResult other = Coordinator(*c.hub->coordinator(), co).run(small_plane(), wide);
+  EXPECT_EQ(other.distribution.patches_reused, 0);
+}
+
+TEST(Distribution, CancelEndsTheJobAndWithdrawsItsData) {
+  const PlanOptions o = small_options();
+  Cluster c;
+  c.add_worker("a");
+  auto side = c.hub->coordinator();
+  CoordinatorOptions co;
+  co.patches = 3;
+  co.job_id = "cancel-me";
+  int results = 0;
+  std::string wire_id;
+  co.on_patch_done = [&](const PatchResult& res) { ++results, wire_id = res.job_id; };
+  co.cancelled = [&] { return results >= 1; };
+  EXPECT_THROW(Coordinator(*side, co).run(small_plane(), o), JobCancelled);
+  EXPECT_EQ(results, 1);
+  // The worker side sees the job ended and its data gone: a late assignment for it is stale.
+  auto probe = c.hub->worker("probe");
+  EXPECT_TRUE(probe->job_ended(wire_id)) << wire_id;
+  EXPECT_EQ(probe->job(wire_id), nullptr);
+}
+
+// Red team: a participant that announces itself as an idle worker and never answers held its
+// patch forever under the default --patch-timeout 0.
+TEST(Distribution, AnIdleWorkerThatNeverAnswersIsPassedOver) {
+  const PlanOptions o = small_options();
+  Cluster c;
+  auto deaf = c.hub->worker("a-deaf");  // sorts first: it is offered the first patch
+  WorkerStatus st;
+  st.worker_id = "a-deaf";
+  deaf->publish_status(st);
+  c.add_worker("b-real");
+  CoordinatorOptions co;
+  co.patches = 2;
+  co.min_workers = 2;
+  co.ack_timeout_s = 0.5;
+  co.worker_wait_s = 20;
+  const PlanResult r = Coordinator(*c.hub->coordinator(), co).run(small_plane(), o);
+  for (const PatchReport& p : r.distribution.patch) EXPECT_EQ(p.worker, "b-real");
+  EXPECT_GE(r.distribution.reassignments, 1);
 }
 
 TEST(Distribution, MessagesAreValidated) {

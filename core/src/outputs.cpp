@@ -437,7 +437,9 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                          {"stats_owned", stats_json(p.owned)}});
     rep["distribution"] = {{"transport", dr.transport},
                            {"job_id", dr.job_id},
+                           {"job_key", dr.job_key},
                            {"patches", dr.patches},
+                           {"patches_reused", dr.patches_reused},
                            {"workers", dr.workers},
                            {"partition", {{"method", "METIS k-way, area-weighted dual graph"},
                                           {"imbalance", dr.partition_imbalance},
@@ -463,7 +465,11 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                            {"global_kept_round", dr.global_kept_round},
                            {"seam_band", stats_json(dr.seam_band)},
                            {"per_patch", patches}};
+    // With these a distributed run can be repeated from its report.
     rep["parameters"]["patches"] = dr.patches;
+    rep["parameters"]["overlap"] = dr.overlap;
+    rep["parameters"]["global_iterations"] = dr.global_iterations;
+    rep["parameters"]["global_wls_rounds"] = dr.global_wls_rounds_limit;
   }
   rep["coating_ply"] = {{"color_scale_abs_rel_error", scale}, {"red", "thicker than target"}, {"blue", "thinner than target"}};
   rep["warnings"] = r.warnings;

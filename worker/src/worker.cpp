@@ -136,6 +136,9 @@ WorkerSummary Worker::run() {
   auto last_work = Clock::now();
   const auto period = std::chrono::milliseconds(static_cast<int>(1000 * options_.status_period_s));
   while (!stop_) {
+    // A job that ended, or whose data its transport dropped (its coordinator is gone), leaves
+    // nothing behind here: the model and the occlusion backend go with it.
+    std::erase_if(contexts, [&](const auto& c) { return transport_.job_ended(c.first) || !transport_.job(c.first); });
     const std::optional<Assignment> a = transport_.wait_assignment(period);
     if (!a) {
       if (options_.idle_exit_s > 0 && seconds_since(last_work) > options_.idle_exit_s) break;
@@ -143,6 +146,9 @@ WorkerSummary Worker::run() {
       continue;
     }
     if (a->worker_id != options_.worker_id || transport_.job_ended(a->job_id)) continue;
+    // Busy at once: the acknowledgement the coordinator waits for (scheduler.h), also while the
+    // job and the task are still on their way.
+    announce(WorkerState::kBusy, a->job_id, a->patch_id);
     // The job and the task are durable, but they may arrive after the assignment.
     std::shared_ptr<const JobDescription> job;
     std::shared_ptr<const PatchTask> task;
@@ -163,9 +169,9 @@ WorkerSummary Worker::run() {
       r.ok = false;
       r.error = "worker " + options_.worker_id + ": the job or its task did not arrive within 60 s";
       transport_.publish_result(r);
+      announce(WorkerState::kIdle, "", -1);
       continue;
     }
-    announce(WorkerState::kBusy, a->job_id, a->patch_id);
     const auto t0 = Clock::now();
     PatchResult r;
     try {

@@ -159,7 +159,12 @@ struct PatchReport {
 struct DistributionReport {
   std::string transport;       // "in-process" or "fast-dds"
   std::string job_id;
+  std::string job_key;         // the id the job travelled under: job_id~content hash
   int patches = 0;
+  int overlap = 0;             // hops
+  int global_iterations = 0;
+  int global_wls_rounds_limit = 0;
+  int patches_reused = 0;      // finished before this run (a journal's), not solved again
   int workers = 0;             // that delivered results
   double partition_imbalance = 1;
   Index partition_edge_cut = 0;

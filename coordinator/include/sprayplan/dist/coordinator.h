@@ -1,11 +1,14 @@
 #pragma once
 // The coordinator role (ARCHITECTURE): one job's lifecycle over a transport. Set up samples and
-// gun levels, cut the workpiece into patches with halos, publish the job and the tasks, assign
-// patches to workers (again to another one when a worker's liveliness is lost), collect the
-// results (a duplicate or late one changes nothing), stitch (each gun takes its owner patch's
-// values), run one global descent over all guns and samples to reconcile the boundaries, and
-// finish with the same final statistics as a local run.
+// gun levels, cut the workpiece into patches with halos (decomposition.h), publish the job and
+// the tasks, let the scheduler (scheduler.h) assign patches to workers and take them back,
+// collect the results (a duplicate or late one changes nothing), stitch (each gun takes its owner
+// patch's values), run one global descent over all guns and samples to reconcile the boundaries,
+// and finish with the same final statistics as a local run. This file's run() is only the wiring.
 
+#include <functional>
+#include <stdexcept>
+#include <map>
 #include <string>
 
 #include "sprayplan/dist/transport.h"
@@ -27,9 +30,24 @@ struct CoordinatorOptions {
   /// the maximum error along the patch borders within 10 % of the single-patch run's, two hops
   /// 27 % (docs/distribution.md).
   int overlap = 3;
-  std::string job_id;            // default: derived from the time and process
+  /// A worker must show an assignment (busy on the patch, or its result) within this, else the
+  /// patch goes to another worker and this one is passed over for the job (scheduler.h).
+  double ack_timeout_s = 10;
+  std::string job_id;            // default: derived from the time and process; at most 200 bytes
   std::string transport_name;    // for the report: "in-process" or "fast-dds"
+  /// Polled about every 0.2 s while the patches run; true ends the job (Error kCancelled).
+  std::function<bool()> cancelled;
+  /// Results finished before (a journal's), by patch id: used if they match their task exactly
+  /// (same job content, same guns and samples), never assigned again.
+  std::map<int, PatchResult> reuse;
+  /// Called with every accepted result as it arrives (e.g. to journal it).
+  std::function<void(const PatchResult&)> on_patch_done;
   bool validate(std::string* error) const;
+};
+
+/// Thrown by Coordinator::run when `cancelled` said so: the job's data was withdrawn.
+struct JobCancelled : std::runtime_error {
+  JobCancelled() : std::runtime_error("the job was cancelled") {}
 };
 
 class Coordinator {

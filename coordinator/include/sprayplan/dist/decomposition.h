@@ -1,0 +1,63 @@
+#pragma once
+// The maths of a distributed job, with no transport: cut the workpiece into patches, grow each
+// patch's overlap through the visibility, give every patch the fixed deposit of the guns outside
+// it (the background), and stitch the patches' answers back into one cover. The Coordinator
+// (coordinator.h) wires this to a scheduler (scheduler.h) and a transport; tests call it directly.
+
+#include <cstdint>
+#include <vector>
+
+#include "sprayplan/dist/protocol.h"
+#include "sprayplan/partition.h"
+#include "sprayplan/planner.h"
+#include "sprayplan/visibility.h"
+
+namespace sprayplan::dist {
+
+/// One patch's overlap, grown hop by hop through the finest level's visibility:
+/// G_k = G_{k-1} + the guns that see S_{k-1}, S_k = S_{k-1} + the samples G_{k-1} sees, from G_0
+/// and S_0 (the patch's own guns and samples). Masks over all samples / all finest guns.
+struct Overlap {
+  std::vector<std::uint8_t> samples;       // S_hops: the samples in the patch's objective
+  std::vector<std::uint8_t> guns;          // G_hops: the finest guns free in its solve
+  std::vector<std::uint8_t> core_samples;  // S_{hops-1}: coarser levels take the guns that see these
+};
+/// `pairs`: gun → samples of the finest level; `seen_by`: its transpose. hops ≥ 1.
+Overlap grow_overlap(const PairSet& pairs, const PairsBySample& seen_by, std::vector<std::uint8_t> own_samples,
+                     std::vector<std::uint8_t> own_guns, int hops);
+
+/// The visibility settings of a plan (distances and the cone).
+VisibilityOptions visibility_options(const PlanOptions& o);
+
+/// What the decomposition hands on: the tasks (job_id empty: the caller names the job) and the
+/// per-patch figures for report.json.
+struct Decomposition {
+  std::vector<PatchTask> tasks;
+  std::vector<Index> sample_owner;   // owner patch of every sample
+  std::vector<PatchReport> patch;    // area, owned and halo counts
+  PartitionSummary partition;
+  bool coarse_solved = false;        // the coarsest level was solved here, globally
+  LevelReport coarse;
+};
+
+/// Visibility of every level at the middle distance (it decides the halos: a fixed radius would
+/// miss the pairs across walls and channels), the coarsest level solved globally when there are
+/// two levels or more, a METIS cut balancing visible pairs, and one task per patch.
+Decomposition decompose(PlanSetup& setup, const SampleIndex& index, const PlanOptions& o, int patches, int overlap,
+                        const ProgressFn& progress = {});
+
+/// Every gun takes its owner patch's distance and time, every sample its owner's weight.
+struct Stitched {
+  Eigen::VectorXd distance_mm, time_s, weight;
+  Index guns_missing = 0, samples_missing = 0;  // not covered by any result (NaN there)
+};
+Stitched stitch(const std::vector<PatchResult>& results, Index guns, Index samples);
+
+/// The identity of a job's content: a 64-bit hash of the workpiece, the settings, the patch
+/// count and every task. Two jobs under the same id with other content hash apart, so a worker's
+/// cache (keyed by the wire id, which carries this hash) never serves one for the other.
+std::uint64_t content_hash(const JobDescription& job, const std::vector<PatchTask>& tasks);
+/// "<job_id>~<16 hex digits of content_hash>": the id the job travels under.
+std::string wire_job_id(const std::string& job_id, std::uint64_t hash);
+
+}  // namespace sprayplan::dist
