@@ -497,6 +497,10 @@ int run_submit(SubmitArguments& a, CLI::App& command) {
   lo.flip = false;
   MeshLoadReport report;
   r.workpiece = load_mesh(a.workpiece, lo, &report);
+  // A request carries no mask (distributed runs do not support masks yet): refuse rather than
+  // plan the masked surface as if it were to be coated.
+  if (r.workpiece.has_mask())
+    throw usage_error("masks (a PLY 'mask' property) are not supported in distributed runs yet: plan without the service");
   if (!a.plan.quiet)
     for (const std::string& w : report.warnings) std::fprintf(stderr, "sprayplan: warning: %s\n", w.c_str());
   r.options_json = options;

@@ -105,6 +105,39 @@ TEST_F(MultiProcess, AWorkerKilledMidJobIsReplacedAndTheCoverIsTheSame) {
   if (std::filesystem::exists("/usr/bin/fastdds")) (void)std::system("fastdds shm clean >/dev/null 2>&1");
 }
 
+// Red team: both workers SIGSTOP'd for 5 s delivered their patches after resuming, but the
+// coordinator exited 4 ("every worker was lost and none came back within 30 s").
+TEST_F(MultiProcess, BothWorkersStoppedForFiveSecondsStillFinishTheJob) {
+  auto w1 = worker(194, "s1");
+  auto w2 = worker(194, "s2");
+  std::vector<std::string> args{"coordinator", dir_ + "/plane.ply", "--domain", "194", "--min-workers", "2",
+                                "--worker-wait", "30"};
+  const std::vector<std::string> j = job(4, dir_ + "/dds");
+  args.insert(args.end(), j.begin(), j.end());
+  auto c = start(args, dir_ + "/dds.log");
+  dist::DdsOptions o;
+  o.domain_id = 194;
+  o.participant_name = "test observer";
+  auto observer = dist::make_dds_coordinator_transport(o);
+  bool stopped = false;
+  const auto t0 = Clock::now();
+  while (!stopped && std::chrono::duration<double>(Clock::now() - t0).count() < 60) {
+    for (const dist::WorkerInfo& w : observer->workers())
+      if (w.alive && w.status.state == dist::WorkerState::kBusy) stopped = true;
+    if (!stopped) observer->wait_result(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(stopped) << "no worker got a patch";
+  ::kill(w1->pid, SIGSTOP);
+  ::kill(w2->pid, SIGSTOP);
+  std::this_thread::sleep_for(std::chrono::seconds(5));
+  ::kill(w1->pid, SIGCONT);
+  ::kill(w2->pid, SIGCONT);
+  ASSERT_EQ(c->wait(120), 0) << test::slurp(dir_ + "/dds.log");
+  const nlohmann::json r = report("dds");
+  EXPECT_GE(r["distribution"]["reassignments"].get<int>(), 1);  // both were lost for a while
+  EXPECT_EQ(test::slurp(dir_ + "/dds/guns.csv"), test::slurp(in_process(4) + "/guns.csv"));
+}
+
 TEST_F(MultiProcess, AWorkerStartedAfterTheCoordinatorStillGetsWork) {
   auto c = coordinator(192, 2, 1, "dds");
   std::this_thread::sleep_for(std::chrono::seconds(2));  // the job and tasks are out by now
