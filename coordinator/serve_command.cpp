@@ -124,6 +124,9 @@ class Service {
     std::string why;
     if (!t.validate(&why)) throw usage_error(why);
     transport_ = dist::make_dds_coordinator_transport(t);
+    if (!a.quiet)
+      for (const std::string& e : endpoint_.overridden_qos())
+        std::fprintf(stderr, "sprayplan: QoS of %s from the profile %s\n", e.c_str(), a.profile.c_str());
     restore();
   }
 

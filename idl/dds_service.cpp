@@ -163,13 +163,43 @@ struct ServiceEndpoint::Impl {
     if (!t) throw environment_error(std::string("dds: cannot create the topic ") + name);
     return t;
   }
+  // A plant's XML may override a topic's QoS by profile name: a <data_writer> or <data_reader>
+  // profile named like the topic ("sprayplan/job_result") is used instead of the code's. The
+  // settings whose wrong value fails silently in Fast DDS 2.9 (memory policy, resource limits,
+  // data sharing) stay the code's.
+  template <class Q>
+  static void keep_safe(Q& q) {
+    q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+    q.data_sharing().off();
+    q.resource_limits().max_samples = 0;
+    q.resource_limits().max_instances = 0;
+    q.resource_limits().max_samples_per_instance =
+        q.history().kind == fdds::KEEP_LAST_HISTORY_QOS ? std::max(1, q.history().depth) : 0;
+    q.resource_limits().allocated_samples = 4;
+  }
+  std::vector<std::string> overridden;
+
   fdds::DataWriter* writer(fdds::Topic* t) {
-    fdds::DataWriter* w = publisher->create_datawriter(t, writer_qos());
+    fdds::DataWriterQos q = writer_qos();
+    if (publisher->get_datawriter_qos_from_profile(t->get_name(), q) == ReturnCode_t::RETCODE_OK) {
+      keep_safe(q);
+      overridden.push_back(t->get_name() + " writer");
+    } else {
+      q = writer_qos();
+    }
+    fdds::DataWriter* w = publisher->create_datawriter(t, q);
     if (!w) throw environment_error("dds: cannot create a writer on " + t->get_name());
     return w;
   }
   fdds::DataReader* reader(fdds::Topic* t) {
-    fdds::DataReader* r = subscriber->create_datareader(t, reader_qos());
+    fdds::DataReaderQos q = reader_qos();
+    if (subscriber->get_datareader_qos_from_profile(t->get_name(), q) == ReturnCode_t::RETCODE_OK) {
+      keep_safe(q);
+      overridden.push_back(t->get_name() + " reader");
+    } else {
+      q = reader_qos();
+    }
+    fdds::DataReader* r = subscriber->create_datareader(t, q);
     if (!r) throw environment_error("dds: cannot create a reader on " + t->get_name());
     return r;
   }
@@ -388,5 +418,7 @@ bool ServiceEndpoint::service_present() {
 }
 
 std::int64_t ServiceEndpoint::rejected() const { return impl_->rejects.count(); }
+
+const std::vector<std::string>& ServiceEndpoint::overridden_qos() const { return impl_->overridden; }
 
 }  // namespace sprayplan::dist

@@ -5,7 +5,7 @@
 // opposite. Types: idl/sprayplan.idl (JobRequest, JobCancel, JobProgress, JobResult).
 //
 // Topics and QoS (all RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1 per instance, keyed by job_id; the
-// table and the reasons are in deploy/README.md):
+// table and the reasons are in deploy/README.md; a profile file may override them by name):
 //   sprayplan/job_request   client -> service  durable: a service started after the request gets it
 //   sprayplan/job_cancel    client -> service  durable, likewise
 //   sprayplan/job_progress  service -> client  durable: a late reader sees the latest state of every job
@@ -92,6 +92,11 @@ class ServiceEndpoint {
 
   /// Samples dropped by validation so far.
   std::int64_t rejected() const;
+  /// The endpoints whose QoS came from the profile file ("sprayplan/job_result writer", ...): a
+  /// <data_writer> or <data_reader> profile named like the topic overrides the code's QoS (the
+  /// memory policy, resource limits and data sharing stay the code's: wrong values there fail
+  /// silently in Fast DDS 2.9).
+  const std::vector<std::string>& overridden_qos() const;
 
  private:
   struct Impl;

@@ -42,6 +42,7 @@
 #include <vector>
 
 #include "dds_convert.h"
+#include "dds_service.h"
 #include "dds_transport.h"
 #include "sprayplan/error.h"
 #include "sprayplanPubSubTypes.h"
@@ -409,6 +410,29 @@ TEST(DdsHelper, CoordinatorProcess) {
   const pid_t parent = getppid();
   const auto t0 = Clock::now();
   while (since(t0) < 30 && getppid() == parent) std::this_thread::sleep_for(100ms);
+}
+
+// The child that runs the job service's endpoints from a plant's profile file whose
+// <data_writer profile_name="sprayplan/job_result"> says VOLATILE (exit 0: the override took).
+TEST(DdsHelper, ServiceQosFromProfile) {
+  if (!env("SPRAYPLAN_DDS_HELPER_QOS_PROFILE")) GTEST_SKIP() << "child process entry point";
+  eprosima::fastrtps::LibrarySettingsAttributes s;
+  s.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(s);
+  DdsOptions o = options(23);
+  o.profile_file = env("SPRAYPLAN_DDS_HELPER_QOS_PROFILE");
+  ServiceEndpoint service(o, ServiceEndpoint::Role::kService);
+  EXPECT_EQ(service.overridden_qos(), std::vector<std::string>{"sprayplan/job_result writer"});
+  JobProgress p;
+  p.job_id = "late";
+  service.publish_progress(p);
+  JobResult r;
+  r.job_id = "late";
+  service.publish_result(r);
+  ServiceEndpoint client(o, ServiceEndpoint::Role::kClient);  // joins after both were written
+  EXPECT_TRUE(eventually([&] { return client.progress().count("late") > 0; }, 5));  // durable (code QoS)
+  std::this_thread::sleep_for(1s);
+  EXPECT_FALSE(client.result("late").has_value());  // VOLATILE from the profile: nothing for late readers
 }
 
 // The child that loads one profile file (exit 0: loads and has the participant profile).
@@ -827,6 +851,21 @@ TEST_F(DdsTransport, AKilledCoordinatorsJobDataIsDroppedByTheWorkers) {
   std::printf("killed coordinator: its job's data dropped by the worker after %.3f s (its participant lease 3 s)\n", since(t0));
   EXPECT_FALSE(worker->job_ended("orphan"));  // not ended: a coordinator that comes back may resume it
   if (std::filesystem::exists("/usr/bin/fastdds")) (void)std::system("fastdds shm clean >/dev/null 2>&1");
+}
+
+// A plant's XML overrides a plant-facing topic's QoS by profile name (deploy/README.md).
+TEST_F(DdsTransport, APlantProfileOverridesTheServiceTopicsQosByName) {
+  const std::string path = std::string(SPRAYPLAN_TEST_TMP_DIR) + "/plant-qos.xml";
+  std::filesystem::create_directories(SPRAYPLAN_TEST_TMP_DIR);
+  std::string xml = dds_localhost_profile_xml();
+  const std::string end = "</profiles>";
+  ASSERT_NE(xml.find(end), std::string::npos);
+  xml.insert(xml.find(end), "<data_writer profile_name=\"sprayplan/job_result\"><qos><durability><kind>VOLATILE</kind>"
+                            "</durability></qos></data_writer>\n");
+  std::ofstream(path) << xml;
+  const pid_t child = spawn_helper("DdsHelper.ServiceQosFromProfile", {"SPRAYPLAN_DDS_HELPER_QOS_PROFILE=" + path});
+  ASSERT_GT(child, 0);
+  EXPECT_EQ(wait_exit(child), 0);
 }
 
 }  // namespace
