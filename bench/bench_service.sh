@@ -24,7 +24,7 @@ for d in 220 221; do
   for k in 0 1; do "$bin" worker --domain "$d" --id "w$d-$k" --threads 1 --idle-exit 600 -q & pids+=($!); done
 done
 rm -rf "$out/state"
-"$bin" serve --domain 221 --state-dir "$out/state" --min-workers 2 -q & pids+=($!)
+"$bin" serve --domain 221 --state-dir "$out/state" --min-workers 2 2>"$out/serve.log" & pids+=($!)
 trap 'kill "${pids[@]}" 2>/dev/null || true; wait 2>/dev/null || true' EXIT
 sleep 2
 echo "bench_service: $(nproc) cores, $shape, ${opts[*]}, 2 workers of 1 thread"
@@ -36,3 +36,5 @@ for ((r = 1; r <= rounds; ++r)); do
   cmp -s "$out/coordinator-$r/guns.csv" "$out/submit-$r/guns.csv" && same=same || same=DIFFERENT
   awk -v r="$r" -v c="$tc" -v s="$ts" -v same="$same" 'BEGIN { printf "| %d | %.2f | %.2f | %+.1f %% (guns %s) |\n", r, c, s, 100 * (s - c) / c, same }'
 done
+echo "the service's own time per job (journal writes, result message), from its log:"
+grep "the service's own" "$out/serve.log" || true

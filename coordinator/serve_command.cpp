@@ -316,7 +316,13 @@ class Service {
     co.job_id = id;
     co.transport_name = "fast-dds";
     co.reuse = journal_.patches(id);
-    co.on_patch_done = [&](const dist::PatchResult& r) { journal_.add_patch(id, r); };
+    // The service's own work on top of the coordinator's: journal writes and the result message.
+    double own_s = 0;
+    co.on_patch_done = [&](const dist::PatchResult& r) {
+      const auto tj = Clock::now();
+      journal_.add_patch(id, r);
+      own_s += seconds_since(tj);
+    };
     co.cancelled = [&] {
       pump();
       return cancel_running_ || g_stop.load();
@@ -380,9 +386,14 @@ class Service {
       finish(id, ServiceState::kFailed, e.what(), true);
       return;
     }
+    const auto tr = Clock::now();
     JobResult r = stored_result(id);
     r.seconds = seconds_since(t0);
     finish(id, ServiceState::kSucceeded, "outputs in " + dir, true, r);
+    own_s += seconds_since(tr);
+    if (!a_.quiet)
+      std::fprintf(stderr, "sprayplan: job %s took %.2f s, %.3f s of it the service's own (journal, result message)\n",
+                   id.c_str(), seconds_since(t0), own_s);
   }
 
   const ServeArguments& a_;
