@@ -13,57 +13,17 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "child_process.h"
 #include "cli_runner.h"
 #include "dds_transport.h"
-
-extern char** environ;
 
 namespace sprayplan {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-struct Process {
-  pid_t pid = -1;
-  ~Process() {
-    if (pid > 0) {
-      ::kill(pid, SIGKILL);
-      waitpid(pid, nullptr, 0);
-    }
-  }
-  /// Exit status, or -1 after `timeout_s` (the process is then killed).
-  int wait(double timeout_s) {
-    const auto t0 = Clock::now();
-    int status = 0;
-    while (std::chrono::duration<double>(Clock::now() - t0).count() < timeout_s) {
-      const pid_t r = waitpid(pid, &status, WNOHANG);
-      if (r == pid) {
-        pid = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return -1;
-  }
-};
-
-/// Starts the sprayplan binary with `args`, its output into `log`.
-std::unique_ptr<Process> start(const std::vector<std::string>& args, const std::string& log) {
-  std::vector<std::string> a{SPRAYPLAN_BINARY};
-  a.insert(a.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& s : a) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-  auto p = std::make_unique<Process>();
-  const int rc = posix_spawn(&p->pid, a[0].c_str(), &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) p->pid = -1;
-  return p;
-}
+using test::Process;
+using test::start;
 
 class MultiProcess : public ::testing::Test {
  protected:
@@ -143,6 +103,39 @@ TEST_F(MultiProcess, AWorkerKilledMidJobIsReplacedAndTheCoverIsTheSame) {
   const std::string local = in_process(4);
   EXPECT_EQ(test::slurp(dir_ + "/dds/guns.csv"), test::slurp(local + "/guns.csv"));
   if (std::filesystem::exists("/usr/bin/fastdds")) (void)std::system("fastdds shm clean >/dev/null 2>&1");
+}
+
+// Red team: both workers SIGSTOP'd for 5 s delivered their patches after resuming, but the
+// coordinator exited 4 ("every worker was lost and none came back within 30 s").
+TEST_F(MultiProcess, BothWorkersStoppedForFiveSecondsStillFinishTheJob) {
+  auto w1 = worker(194, "s1");
+  auto w2 = worker(194, "s2");
+  std::vector<std::string> args{"coordinator", dir_ + "/plane.ply", "--domain", "194", "--min-workers", "2",
+                                "--worker-wait", "30"};
+  const std::vector<std::string> j = job(4, dir_ + "/dds");
+  args.insert(args.end(), j.begin(), j.end());
+  auto c = start(args, dir_ + "/dds.log");
+  dist::DdsOptions o;
+  o.domain_id = 194;
+  o.participant_name = "test observer";
+  auto observer = dist::make_dds_coordinator_transport(o);
+  bool stopped = false;
+  const auto t0 = Clock::now();
+  while (!stopped && std::chrono::duration<double>(Clock::now() - t0).count() < 60) {
+    for (const dist::WorkerInfo& w : observer->workers())
+      if (w.alive && w.status.state == dist::WorkerState::kBusy) stopped = true;
+    if (!stopped) observer->wait_result(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(stopped) << "no worker got a patch";
+  ::kill(w1->pid, SIGSTOP);
+  ::kill(w2->pid, SIGSTOP);
+  std::this_thread::sleep_for(std::chrono::seconds(5));
+  ::kill(w1->pid, SIGCONT);
+  ::kill(w2->pid, SIGCONT);
+  ASSERT_EQ(c->wait(120), 0) << test::slurp(dir_ + "/dds.log");
+  const nlohmann::json r = report("dds");
+  EXPECT_GE(r["distribution"]["reassignments"].get<int>(), 1);  // both were lost for a while
+  EXPECT_EQ(test::slurp(dir_ + "/dds/guns.csv"), test::slurp(in_process(4) + "/guns.csv"));
 }
 
 TEST_F(MultiProcess, AWorkerStartedAfterTheCoordinatorStillGetsWork) {
