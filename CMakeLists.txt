@@ -20,6 +20,7 @@ find_package(OpenMP REQUIRED)
 find_package(assimp REQUIRED)          # 5.2.5 ships a version file saying 5.2.4: ask for none
 find_package(embree 3 REQUIRED)        # target `embree`, no namespace
 find_package(OpenGL REQUIRED COMPONENTS EGL OpenGL)
+find_package(ZLIB REQUIRED)            # PNG encoding of the report's pictures
 find_package(nanoflann REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)

@@ -42,7 +42,7 @@ void print_summary(const std::string& dir, const PlanResult& r, bool quiet) {
     for (const std::string& w : r.warnings) std::fprintf(stderr, "sprayplan: warning: %s\n", w.c_str());
   std::fflush(stderr);
   const Index dropped = r.admissibility.empty() || r.guns_input_given ? 0 : r.admissibility.back().dropped;
-  std::printf("sprayplan: wrote %s/{guns.csv,samples.csv,report.json,coating.ply}: %d guns", dir.c_str(), r.guns.size());
+  std::printf("sprayplan: wrote %s/{guns.csv,samples.csv,dense.csv,report.json,coating.ply,report.html}: %d guns", dir.c_str(), r.guns.size());
   if (dropped > 0) std::printf(" (%d dropped)", dropped);
   std::printf(", %d samples", r.samples.points.size());
   if (r.samples.unreachable > 0) std::printf(" (%.2f %% unreachable)", 100 * r.samples.unreachable_share());

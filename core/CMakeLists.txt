@@ -7,7 +7,7 @@ target_include_directories(sprayplan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inc
 target_link_libraries(sprayplan_core
   PUBLIC Eigen3::Eigen
   PRIVATE sprayplan::warnings OpenMP::OpenMP_CXX assimp::assimp embree OpenGL::EGL OpenGL::OpenGL
-          nanoflann::nanoflann nlohmann_json::nlohmann_json)
+          nanoflann::nanoflann nlohmann_json::nlohmann_json ZLIB::ZLIB)
 target_include_directories(sprayplan_core SYSTEM PRIVATE ${LBFGSPP_INCLUDE_DIR} ${METIS_INCLUDE_DIR})
 target_link_libraries(sprayplan_core PRIVATE ${METIS_LIBRARY})
 # Eigen would parallelise its matrix products with OpenMP, with blocking that depends on the

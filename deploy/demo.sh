@@ -8,4 +8,4 @@ cd "$(dirname "$0")/.."
 mkdir -p out/demo
 build/bin/sprayplan generate bpillar -o out/demo/bpillar.ply
 build/bin/sprayplan plan out/demo/bpillar.ply -o out/demo
-echo "demo: outputs in $(pwd)/out/demo: guns.csv, samples.csv, report.json, coating.ply"
+echo "demo: outputs in $(pwd)/out/demo: report.html (open it in a browser), guns.csv, samples.csv, dense.csv, report.json, coating.ply"

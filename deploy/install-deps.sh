@@ -11,13 +11,15 @@ packages=(
   libeigen3-dev libassimp-dev libembree-dev libomp-dev
   libnanoflann-dev liblbfgspp-dev libmetis-dev
   # command line and file formats
-  libcli11-dev nlohmann-json3-dev
+  libcli11-dev nlohmann-json3-dev zlib1g-dev
   # headless OpenGL through EGL on Mesa (llvmpipe here, a GPU driver in a plant)
   libegl-dev libopengl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   # DDS middleware
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev iproute2 python3
+  # report.html test: a headless browser opens it; libpng reads its screenshot
+  chromium libpng-dev
 )
 
 missing=()

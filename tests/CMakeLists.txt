@@ -1,13 +1,14 @@
 # One GoogleTest binary for the unit tests (one source file per concept, test_<concept>.cpp),
 # registered test by test with CTest. Multi-process tests are added below as their own entries.
 find_package(GTest REQUIRED)
+find_package(PNG REQUIRED)  # reads the headless browser's screenshot of report.html
 include(GoogleTest)
 
 file(GLOB SPRAYPLAN_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(sprayplan_tests ${SPRAYPLAN_UNIT_TESTS})
 target_link_libraries(sprayplan_tests PRIVATE sprayplan::coordinator sprayplan::dds sprayplan::worker sprayplan::core
                       sprayplan::warnings GTest::gtest_main
-                      OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+                      OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json PNG::PNG ZLIB::ZLIB)
 # The command-line tests run the real binary.
 add_dependencies(sprayplan_tests sprayplan)
 target_compile_definitions(sprayplan_tests PRIVATE

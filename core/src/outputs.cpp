@@ -12,6 +12,8 @@
 #include "mesh_io_internal.h"
 #include "process_report.h"
 #include "sprayplan/atomic_file.h"
+#include "sprayplan/colour_scale.h"
+#include "sprayplan/report_html.h"
 #include "sprayplan/error.h"
 
 namespace sprayplan {
@@ -219,7 +221,7 @@ GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_st
   return g;
 }
 
-void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& info) {
+void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& info, const ReportHtmlOptions& html_options) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw environment_error("cannot create output folder '" + dir + "': " + ec.message());
@@ -227,22 +229,39 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
   write_guns_csv(dir + "/guns.csv", r.guns, r.on_strip);
   write_samples_csv(dir + "/samples.csv", r.samples, r.distribution);
 
-  // coating.ply: the colour scale follows the errors (99th percentile of |e| at the vertices),
-  // so that a good cover does not come out all white.
-  std::vector<double> abs_e(static_cast<size_t>(r.vertex_rel_error.size()));
-  for (Index i = 0; i < r.vertex_rel_error.size(); ++i) abs_e[i] = std::abs(r.vertex_rel_error[i]);
-  double scale = 0.01;
-  if (!abs_e.empty()) {
-    const size_t k = std::min(abs_e.size() - 1, static_cast<size_t>(0.99 * static_cast<double>(abs_e.size())));
-    std::nth_element(abs_e.begin(), abs_e.begin() + static_cast<std::ptrdiff_t>(k), abs_e.end());
-    scale = std::clamp(abs_e[k], 1e-3, 0.5);
+  if (r.dense.points.size() > 0) write_samples_csv(dir + "/dense.csv", r.dense, DistributionReport{});
+
+  // coating.ply: the coating map (the workpiece with its long edges split, planner.h
+  // CoatingMap), coloured by the fixed error classes of colour_scale.h, so that a viewer shows
+  // the thickness between the workpiece's own vertices and two runs compare by eye.
+  const CoatingMap& map = r.coating_map;
+  const bool have_map = map.mesh.num_vertices() > 0 && map.rel_error.size() == map.mesh.num_vertices();
+  const Mesh& ply_mesh = have_map ? map.mesh : r.mesh;
+  const Eigen::VectorXd& ply_e = have_map ? map.rel_error : r.vertex_rel_error;
+  const ColourScale errors = error_scale();
+  VertexColors colors(ply_e.size(), 3);
+  for (Index i = 0; i < ply_e.size(); ++i) {
+    Rgb c = errors.rgb(ply_e[i]);
+    if (have_map && map.masked[static_cast<size_t>(i)]) c = kMaskedColour;
+    else if (have_map && !map.reachable[static_cast<size_t>(i)]) c = kUnreachableColour;
+    colors.row(i) << c[0], c[1], c[2];
   }
-  const VertexColors colors = error_colors(r.vertex_rel_error, scale);
   PlyWriteOptions po;
   po.colors = &colors;
-  write_ply(dir + "/coating.ply", r.mesh,
-            {{"thickness_mm", &r.vertex_thickness_mm}, {"target_mm", &r.vertex_target_mm}, {"rel_error", &r.vertex_rel_error}},
-            po);
+  Eigen::VectorXd reachable_column;
+  if (have_map) {
+    reachable_column.resize(map.mesh.num_vertices());
+    for (Index i = 0; i < reachable_column.size(); ++i) reachable_column[i] = map.reachable[static_cast<size_t>(i)];
+    write_ply(dir + "/coating.ply", ply_mesh,
+              {{"thickness_mm", &map.thickness_mm}, {"target_mm", &map.target_mm}, {"rel_error", &map.rel_error},
+               {"reachable", &reachable_column}},
+              po);
+  } else {
+    write_ply(dir + "/coating.ply", ply_mesh,
+              {{"thickness_mm", &r.vertex_thickness_mm}, {"target_mm", &r.vertex_target_mm}, {"rel_error", &r.vertex_rel_error}},
+              po);
+  }
+  const ReportHtmlSummary html = write_report_html(dir, r, info, html_options);
 
   json rep;
   rep["sprayplan_version"] = SPRAYPLAN_VERSION;
@@ -465,7 +484,39 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                            {"per_patch", patches}};
     rep["parameters"]["patches"] = dr.patches;
   }
-  rep["coating_ply"] = {{"color_scale_abs_rel_error", scale}, {"red", "thicker than target"}, {"blue", "thinner than target"}};
+  {
+    json classes = json::array();
+    for (size_t k = 0; k < errors.colours.size(); ++k)
+      classes.push_back({{"from_pct", k == 0 ? json(nullptr) : json(100 * errors.bounds[k - 1])},
+                         {"to_pct", k == errors.bounds.size() ? json(nullptr) : json(100 * errors.bounds[k])},
+                         {"color", hex(errors.colours[k])}});
+    rep["coating_ply"] = {{"vertices", ply_mesh.num_vertices()},
+                          {"triangles", ply_mesh.num_faces()},
+                          {"max_edge_mm", map.max_edge_mm},
+                          {"subdivision_complete", map.complete},
+                          {"rule",
+                           "the workpiece with every edge longer than max_edge_mm split at its midpoint (no new "
+                           "geometry); its first vertices are the workpiece's; each vertex evaluated like a sample with "
+                           "the vertex normal; colours: the fixed relative-error classes below (red thicker, blue "
+                           "thinner), unreachable and masked surface apart"},
+                          {"color_classes_rel_error", classes},
+                          {"color_unreachable", hex(kUnreachableColour)},
+                          {"color_masked", hex(kMaskedColour)}};
+    const ColourScale thick = report_thickness_scale(r);
+    rep["report_html"] = {{"file", "report.html"},
+                          {"bytes", html.bytes},
+                          {"pictures", html.pictures},
+                          {"renderer", html.renderer},
+                          {"images", html.images},
+                          {"render_s", html.render_s},
+                          {"thickness_scale_um", {{"from", 1000 * thick.lo}, {"to", 1000 * thick.hi}}},
+                          {"error_scale_pct_bounds", [&] {
+                             json b = json::array();
+                             for (double x : errors.bounds) b.push_back(100 * x);
+                             return b;
+                           }()}};
+    if (r.dense.points.size() > 0) rep["dense_csv"] = {{"file", "dense.csv"}, {"points", r.dense.points.size()}};
+  }
   rep["warnings"] = r.warnings;
 
   const std::string path = dir + "/report.json";
@@ -476,6 +527,10 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
   std::fputc('\n', f);
   out.commit();
   outputs.commit();
+}
+
+void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& info) {
+  write_outputs(dir, r, info, ReportHtmlOptions{});
 }
 
 }  // namespace sprayplan

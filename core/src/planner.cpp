@@ -14,6 +14,7 @@
 #include "sprayplan/mesh_io.h"
 #include "sprayplan/random.h"
 #include "sprayplan/reach.h"
+#include "sprayplan/subdivision.h"
 #include "sprayplan/surface_query.h"
 #include "sprayplan/visibility_egl.h"
 
@@ -176,16 +177,40 @@ void finish_plan(PlanResult& r, OcclusionBackend& backend, const ProgressFn& pro
   }
   {
     Timer timer{r, "vertex coating"};
-    EvaluatedPoints v;
-    v.points.position = r.mesh.vertices;
-    v.points.normal = vertex_normals(r.mesh);
-    const SampleIndex index(v.points.position, v.points.normal);
-    VisibilityOptions exact = vis;
-    exact.at_current_distance = true;  // the coating only: the final cones suffice
-    const PairSet pairs = compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, exact, backend);
-    r.vertex_thickness_mm = simulate_thickness(*r.model, v.points.position, v.points.normal, r.guns, pairs);
+    // The map users look at: the workpiece's edges split to about the dense set's spacing, every
+    // vertex evaluated like a sample, with the same reach rule. The workpiece's own vertices
+    // come first, so their values are those of coating.ply as it was before the split.
+    SubdivisionOptions so;
+    so.max_edge_mm = o.sample_spacing_mm / (o.dense_factor > 0 ? o.dense_factor : 2.0);
+    // A million faces keeps the map and its pictures to tens of MB, whatever the part.
+    so.max_faces = std::max<Index>(1000000, r.mesh.num_faces());
+    Subdivision sub = subdivide_long_edges(r.mesh, so);
+    CoatingMap& c = r.coating_map;
+    c.mesh = std::move(sub.mesh);
+    c.face_parent = std::move(sub.face_parent);
+    c.max_edge_mm = so.max_edge_mm;
+    c.complete = sub.complete;
+    const Points pos = c.mesh.vertices, nrm = vertex_normals(c.mesh);
+    const SampleIndex index(pos, nrm);
+    const PairSet pairs =
+        compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend, nullptr, r.guns.interval);
+    c.thickness_mm = simulate_thickness(*r.model, pos, nrm, r.guns, pairs);
+    c.target_mm =
+        c.mesh.has_target() ? c.mesh.vertex_target_mm : Eigen::VectorXd::Constant(c.mesh.num_vertices(), o.target_mm);
+    const Index nv = c.mesh.num_vertices();
+    c.masked.assign(static_cast<size_t>(nv), 0);
+    if (c.mesh.has_mask())
+      for (Index v = 0; v < nv; ++v)
+        if (c.mesh.vertex_mask[v] >= 0.5) c.masked[static_cast<size_t>(v)] = 1, c.target_mm[v] = 0;
+    c.rel_error = relative_errors(c.thickness_mm, c.target_mm);
+    const double d_mid = 0.5 * (o.distance_min_mm + o.distance_max_mm);
+    c.reachable = reachable_samples(*r.model, pos, nrm, r.guns.base, r.guns.direction, r.guns.interval.lo_mm,
+                                    r.guns.interval.hi_mm, o.distance_min_mm, o.distance_max_mm, pairs,
+                                    o.min_reach_pct / 100 * nominal_influence(*r.model, d_mid), &r.guns.distance_mm);
+    const Index v0 = r.mesh.num_vertices();
+    r.vertex_thickness_mm = c.thickness_mm.head(v0);
     r.vertex_target_mm =
-        r.mesh.has_target() ? r.mesh.vertex_target_mm : Eigen::VectorXd::Constant(r.mesh.num_vertices(), o.target_mm);
+        r.mesh.has_target() ? r.mesh.vertex_target_mm : Eigen::VectorXd::Constant(v0, o.target_mm);
     r.vertex_rel_error = relative_errors(r.vertex_thickness_mm, r.vertex_target_mm);
   }
   {

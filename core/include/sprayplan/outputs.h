@@ -21,7 +21,13 @@ struct RunInfo {
   std::string guns_input;     // evaluate: the gun file
 };
 
-/// Writes the four files into `dir` (created if missing). Error(kEnvironment) when it cannot.
+struct ReportHtmlOptions;
+
+/// Writes the files into `dir` (created if missing): the four of SPEC §6, dense.csv (the dense
+/// evaluation points, samples.csv's columns) and report.html with its PNGs (report_html.h).
+/// Error(kEnvironment) when it cannot.
+void write_outputs(const std::string& dir, const PlanResult& result, const RunInfo& info,
+                   const ReportHtmlOptions& html);
 void write_outputs(const std::string& dir, const PlanResult& result, const RunInfo& info);
 
 /// The gun table of SPEC §6 (columns found by name; id and gun_x/y/z optional, gun_x/y/z

@@ -140,6 +140,18 @@ struct EvaluatedPoints {
   }
 };
 
+/// The coating where a user looks (coating.ply, report.html): at the vertices of the workpiece
+/// with its edges split down to about the dense set's spacing (subdivision.h), each vertex
+/// evaluated like a sample (its own visibility and reach), with the vertex normal.
+struct CoatingMap {
+  Mesh mesh;                       // its first vertices are the workpiece's, in order
+  std::vector<Index> face_parent;  // the workpiece face each face lies in
+  double max_edge_mm = 0;          // the edge length asked for
+  bool complete = true;            // false: the face budget stopped the splitting early
+  Eigen::VectorXd thickness_mm, target_mm, rel_error;
+  std::vector<std::uint8_t> reachable, masked;
+};
+
 /// One patch of a distributed run, for report.json.
 struct PatchReport {
   int patch_id = 0;
@@ -189,6 +201,7 @@ struct PlanResult {
   std::string visibility_backend, visibility_description;
   EvaluatedPoints samples, dense;
   Eigen::VectorXd vertex_thickness_mm, vertex_target_mm, vertex_rel_error;
+  CoatingMap coating_map;
   GunState guns;                    // the finest level, final
   std::vector<std::uint8_t> on_strip;
   std::vector<Index> level_sizes;   // guns per level, coarsest first
