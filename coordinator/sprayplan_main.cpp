@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "calibrate_command.h"
 #include "dds_commands.h"
@@ -27,38 +28,65 @@ std::string joined(int argc, char** argv) {
   return s;
 }
 
-Mesh load_workpiece(const std::string& path, const PlanOptions& o, MeshLoadReport& report, bool quiet) {
+Mesh load_workpiece(const std::string& path, const PlanOptions& o, MeshLoadReport& report, bool quiet,
+                    Progress& progress) {
   MeshLoadOptions lo;
   lo.unit_scale = o.unit_scale;
   lo.flip = false;  // the planner flips after orienting the closed solids (PlanOptions::flip)
   Mesh mesh = load_mesh(path, lo, &report);
   if (!quiet)
-    for (const std::string& w : report.warnings) std::fprintf(stderr, "sprayplan: warning: %s\n", w.c_str());
+    for (const std::string& w : report.warnings) progress.warn(w);
   return mesh;
 }
 
-void print_summary(const std::string& dir, const PlanResult& r, bool quiet) {
+void print_summary(const std::string& dir, const PlanResult& r, bool quiet, bool json, Progress& progress) {
   if (!quiet)
-    for (const std::string& w : r.warnings) std::fprintf(stderr, "sprayplan: warning: %s\n", w.c_str());
+    for (const std::string& w : r.warnings) progress.warn(w);
   std::fflush(stderr);
   const Index dropped = r.admissibility.empty() || r.guns_input_given ? 0 : r.admissibility.back().dropped;
-  std::printf("sprayplan: wrote %s/{guns.csv,samples.csv,dense.csv,report.json,coating.ply,report.html}: %d guns", dir.c_str(), r.guns.size());
-  if (dropped > 0) std::printf(" (%d dropped)", dropped);
-  std::printf(", %d samples", r.samples.points.size());
-  if (r.samples.unreachable > 0) std::printf(" (%.2f %% unreachable)", 100 * r.samples.unreachable_share());
-  std::printf("; reachable interior mean %.3f %%, max %.3f %%", 100 * r.samples.inner.mean_abs_rel_error,
-              100 * r.samples.inner.max_abs_rel_error);
+  std::string s;
+  char b[512];
+  auto add = [&](const char* f, auto... v) {
+    std::snprintf(b, sizeof b, f, v...);
+    s += b;
+  };
+  add("%d guns", r.guns.size());
+  if (dropped > 0) add(" (%d dropped)", dropped);
+  add(", %d samples", r.samples.points.size());
+  if (r.samples.unreachable > 0) add(" (%.2f %% unreachable)", 100 * r.samples.unreachable_share());
+  add("; reachable interior mean %.3f %%, max %.3f %%", 100 * r.samples.inner.mean_abs_rel_error,
+      100 * r.samples.inner.max_abs_rel_error);
   if (r.dense.points.size() > 0)
-    std::printf("; dense mean %.3f %%, max %.3f %%", 100 * r.dense.all.mean_abs_rel_error,
-                100 * r.dense.all.max_abs_rel_error);
+    add("; dense mean %.3f %%, max %.3f %%", 100 * r.dense.all.mean_abs_rel_error, 100 * r.dense.all.max_abs_rel_error);
   if (r.samples.mask.points > 0)
-    std::printf("; mask deposit mean %.3g um, max %.3g um (tolerance %.3g um), beyond its %.0f mm ramp band mean %.3f %%",
-                r.samples.mask.mean_um, r.samples.mask.max_um, r.options.mask.tolerance_um, r.options.mask_band_mm(),
-                100 * r.samples.beyond_mask_band.mean_abs_rel_error);
+    add("; mask deposit mean %.3g um, max %.3g um (tolerance %.3g um), beyond its %.0f mm ramp band mean %.3f %%",
+        r.samples.mask.mean_um, r.samples.mask.max_um, r.options.mask.tolerance_um, r.options.mask_band_mm(),
+        100 * r.samples.beyond_mask_band.mean_abs_rel_error);
   double total = 0;
   for (const auto& t : r.timings_s) total += t.second;
-  if (!r.warnings.empty()) std::printf("; %zu warning%s", r.warnings.size(), r.warnings.size() == 1 ? "" : "s");
-  std::printf("; %.2f s\n", total);
+  if (!r.warnings.empty()) add("; %zu warning%s", r.warnings.size(), r.warnings.size() == 1 ? "" : "s");
+  add("; %.2f s", total);
+  nlohmann::ordered_json j;
+  j["output"] = dir;
+  j["guns"] = r.guns.size();
+  j["samples"] = r.samples.points.size();
+  j["unreachable_share"] = r.samples.unreachable_share();
+  j["interior_mean_abs_rel_error"] = r.samples.inner.mean_abs_rel_error;
+  j["interior_max_abs_rel_error"] = r.samples.inner.max_abs_rel_error;
+  if (r.dense.points.size() > 0) {
+    j["dense_mean_abs_rel_error"] = r.dense.all.mean_abs_rel_error;
+    j["dense_max_abs_rel_error"] = r.dense.all.max_abs_rel_error;
+  }
+  j["spray_time_s"] = r.total_spray_time_s;
+  j["transfer_efficiency"] = r.transfer_efficiency;
+  j["warnings"] = r.warnings.size();
+  j["seconds"] = total;
+  std::string fields = j.dump();
+  fields = fields.substr(1, fields.size() - 2);
+  progress.finish(s, fields);
+  if (!json)
+    std::printf("sprayplan: wrote %s/{guns.csv,samples.csv,dense.csv,report.json,coating.ply,report.html}: %s\n",
+                dir.c_str(), s.c_str());
 }
 
 int run(int argc, char** argv) {
@@ -94,6 +122,9 @@ int run(int argc, char** argv) {
   eval->add_option("-o,--output", out_dir, "output folder")->required();
   add_model_options(*eval, eval_args);
   eval->add_option("--config", config, "JSON file of options (keys are the long option names)");
+  LogArguments log_args;
+  add_log_options(*plan, log_args);
+  add_log_options(*eval, log_args);
 
   WorkerArguments worker_args;
   CLI::App* worker = nullptr;
@@ -101,6 +132,7 @@ int run(int argc, char** argv) {
   CoordinatorArguments coord_args;
   CLI::App* coord = nullptr;
   add_coordinator_command(app, coord_args, workpiece, out_dir, config, &coord);
+  add_log_options(*coord, log_args);
 
   CalibrateArguments calibrate_args;
   CLI::App* calibrate = nullptr;
@@ -161,12 +193,16 @@ int run(int argc, char** argv) {
   PlanArguments& args = is_plan ? plan_args : is_coord ? coord_args.plan : eval_args;
   if (!config.empty()) apply_json_config(is_plan ? *plan : is_coord ? *coord : *eval, config);
   finalise(args);
-  Progress progress(!args.quiet && stderr_is_terminal());
+  ProgressOptions po;
+  po.terminal = !args.quiet && !log_args.json_progress && stderr_is_terminal();
+  po.level = args.quiet ? LogLevel::kError : parse_log_level(log_args.level);
+  po.json = log_args.json_progress;
+  Progress progress(po);
   RunInfo info;
   info.command = is_plan ? "plan" : is_coord ? "coordinator" : "evaluate";
   info.workpiece = workpiece;
   info.command_line = joined(argc, argv);
-  Mesh mesh = load_workpiece(workpiece, args.plan, info.load, args.quiet);
+  Mesh mesh = load_workpiece(workpiece, args.plan, info.load, args.quiet, progress);
   const ProgressFn report = [&](const ProgressEvent& e) { progress(e); };
   PlanResult result;
   // Workers take targets > 0 only and no mask tolerance yet: masks are a local run's.
@@ -211,7 +247,7 @@ int run(int argc, char** argv) {
   }
   progress.done();
   write_outputs(out_dir, result, info);
-  print_summary(out_dir, result, args.quiet);
+  print_summary(out_dir, result, args.quiet, log_args.json_progress, progress);
   return 0;
 }
 

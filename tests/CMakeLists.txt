@@ -9,6 +9,10 @@ add_executable(sprayplan_tests ${SPRAYPLAN_UNIT_TESTS})
 target_link_libraries(sprayplan_tests PRIVATE sprayplan::coordinator sprayplan::dds sprayplan::worker sprayplan::core
                       sprayplan::warnings GTest::gtest_main
                       OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json PNG::PNG ZLIB::ZLIB)
+# The progress display and logs are the command line's own (not in a library).
+target_sources(sprayplan_tests PRIVATE ${PROJECT_SOURCE_DIR}/coordinator/progress.cpp)
+target_include_directories(sprayplan_tests PRIVATE ${PROJECT_SOURCE_DIR}/coordinator)
+target_link_libraries(sprayplan_tests PRIVATE CLI11::CLI11)
 # The command-line tests run the real binary.
 add_dependencies(sprayplan_tests sprayplan)
 target_compile_definitions(sprayplan_tests PRIVATE

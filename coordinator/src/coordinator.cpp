@@ -8,6 +8,7 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <cstdio>
 #include <set>
 
 #include "sprayplan/error.h"
@@ -23,6 +24,11 @@ constexpr int kMaxAttempts = 3;  // a patch that fails on this many workers fail
 
 void notice(const ProgressFn& progress, const std::string& phase) {
   if (progress) progress({phase, 0, 0, 0, 0, 0, 0});
+}
+
+/// A line for the log (ProgressEvent::detail): workers seen, patches assigned, reassigned, done.
+void inform(const ProgressFn& progress, const std::string& phase, int done, int total, const std::string& line) {
+  if (progress) progress({phase, 0, total, 0, done, 0, 0, line});
 }
 
 SolveSettings settings_of(const PlanOptions& o, const DepositionModel& m) {
@@ -329,11 +335,14 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
   int done = 0;
   auto no_worker_since = Clock::now();
   bool had_workers = false;
+  std::set<std::string> seen;
   while (done < np) {
     const std::vector<WorkerInfo> workers = transport_.workers();
     std::map<std::string, const WorkerInfo*> alive;
     for (const WorkerInfo& w : workers)
       if (w.alive && w.status.state != WorkerState::kStopping) alive[w.status.worker_id] = &w;
+    for (const auto& [id, w] : alive)
+      if (seen.insert(id).second) inform(progress, "worker seen", done, np, "worker " + id + " seen");
     // A patch whose worker is gone (or silent past the limit) goes back to the queue.
     std::set<std::string> busy;
     for (int p = 0; p < np; ++p) {
@@ -344,6 +353,9 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
       if (lost || late) {
         s.phase = PatchState::Phase::kPending;
         ++dr.reassignments;
+        inform(progress, "patch reassigned", done, np,
+               "patch " + std::to_string(p) + " taken back from worker " + s.worker +
+                   (lost ? " (the worker is gone)" : " (no result within --patch-timeout)"));
       } else {
         busy.insert(s.worker);
       }
@@ -372,6 +384,9 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
         ++s.attempt;
         s.assigned_at = Clock::now();
         transport_.publish_assignment({dr.job_id, p, s.worker, s.attempt});
+        inform(progress, "patch assigned", done, np,
+               "patch " + std::to_string(p) + " assigned to worker " + s.worker + " (attempt " +
+                   std::to_string(s.attempt + 1) + ")");
         busy.insert(s.worker);
         if (first_assignment) dr.worker_wait_s = seconds_since(t_patches), first_assignment = false;
       }
@@ -396,6 +411,8 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     }
     if (!res->ok) {
       s.last_error = res->error;
+      inform(progress, "patch failed", done, np,
+             "patch " + std::to_string(res->patch_id) + " failed on worker " + res->worker_id + ": " + res->error);
       if (++s.failures >= kMaxAttempts) {
         transport_.end_job(dr.job_id);
         throw environment_error("patch " + std::to_string(res->patch_id) + " failed on " + std::to_string(kMaxAttempts) +
@@ -418,7 +435,12 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     ++done;
     status.patches_done = done;
     transport_.publish_status(status);
-    if (progress) progress({"patches", 0, 0, 0, done, rep.objective, 0});
+    if (progress) {
+      char line[160];
+      std::snprintf(line, sizeof line, " in %.2f s (%d of %d done)", rep.round_trip_s, done, np);
+      progress({"patches", 0, np, 0, done, rep.objective, 0,
+                "patch " + std::to_string(res->patch_id) + " done by worker " + res->worker_id + line});
+    }
   }
   transport_.end_job(dr.job_id);
   dr.workers = static_cast<int>(contributors.size());

@@ -49,6 +49,9 @@ struct ProgressEvent {
   int iteration = 0;
   double objective = 0;
   double max_abs_rel_error = 0;  // over all samples, at the current iterate
+  /// Events a log should show as a line (workers seen, patches assigned, reassigned, done):
+  /// the line, without a prefix; empty for phase notices and iterations.
+  std::string detail = {};
 };
 using ProgressFn = std::function<void(const ProgressEvent&)>;
 
