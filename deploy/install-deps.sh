@@ -20,6 +20,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev iproute2 python3
   # report.html test: a headless browser opens it; libpng reads its screenshot
   chromium libpng-dev
+  # the Debian package: its man page from --help, dpkg-shlibdeps for its dependencies
+  help2man dpkg-dev
 )
 
 missing=()

@@ -33,3 +33,8 @@ add_test(NAME multiprocess_netns
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
                  --gtest_filter=MultiProcess.*)
 set_tests_properties(multiprocess_netns PROPERTIES TIMEOUT 600)
+# The Debian package: CPack builds it, dpkg -x unpacks it into a scratch root, its binary runs.
+add_test(NAME debian_package
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/package ${PROJECT_VERSION})
+set_tests_properties(debian_package PROPERTIES TIMEOUT 600)
