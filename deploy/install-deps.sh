@@ -22,6 +22,8 @@ packages=(
   chromium libpng-dev
   # the Debian package: its man page from --help, dpkg-shlibdeps for its dependencies
   help2man dpkg-dev
+  # build guards: .clang-format and .clang-tidy (tests/format_check.sh, tests/tidy_check.sh)
+  clang-format clang-tidy
 )
 
 missing=()

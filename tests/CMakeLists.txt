@@ -38,3 +38,13 @@ add_test(NAME debian_package
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/tmp/package ${PROJECT_VERSION})
 set_tests_properties(debian_package PROPERTIES TIMEOUT 600)
+# Build guards: the files .clang-format keeps formatted, and .clang-tidy's checks over them.
+find_program(CLANG_FORMAT clang-format)
+find_program(CLANG_TIDY clang-tidy)
+if(CLANG_FORMAT)
+  add_test(NAME clang_format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh)
+endif()
+if(CLANG_TIDY)
+  add_test(NAME clang_tidy COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tidy_check.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(clang_tidy PROPERTIES TIMEOUT 900)
+endif()
