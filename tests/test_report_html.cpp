@@ -186,6 +186,37 @@ TEST_F(ReportHtml, WithoutEglTheReportSaysWhy) {
   EXPECT_NE(html.find("Error histogram"), std::string::npos);  // the rest is there
 }
 
+TEST_F(ReportHtml, DistributedRunsShowThePatches) {
+  std::string why;
+  if (!egl_display_available(&why)) GTEST_SKIP() << "no EGL display: " << why;
+  const test::CliRun r = run_cli("plan " + dir_ + "/plane.ply -o " + dir_ +
+                                     "/d --sample-spacing 8 --gun-spacing 9 --levels 2 --max-iterations 10 "
+                                     "--wls-rounds 0 --workers 2 --patches 2 -q",
+                                 dir_);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string out = dir_ + "/d/";
+  const json rep = json::parse(slurp(out + "report.json"));
+  const std::vector<std::string> images = rep["report_html"]["images"].get<std::vector<std::string>>();
+  ASSERT_EQ(images.size(), 9u);
+  EXPECT_EQ(images.back(), "patches_front.png");
+  const std::string html = slurp(out + "report.html");
+  EXPECT_NE(html.find("Patches (2 patches"), std::string::npos);
+  for (const json& p : rep["distribution"]["per_patch"])
+    EXPECT_NE(html.find("<td>" + p["worker"].get<std::string>() + "</td>"), std::string::npos) << p["worker"];
+  EXPECT_NE(html.find("global descent"), std::string::npos);  // its convergence curve
+  // Two patches, two colours, each on a good share of the part.
+  const Pixels p = decode(slurp(out + "patches_front.png"));
+  ASSERT_TRUE(p.ok);
+  auto share_of = [&](std::uint8_t r0, std::uint8_t g0, std::uint8_t b0) {
+    size_t n = 0;
+    for (size_t i = 0; i + 2 < p.rgb.size(); i += 3)
+      n += std::abs(p.rgb[i] - r0) < 8 && std::abs(p.rgb[i + 1] - g0) < 8 && std::abs(p.rgb[i + 2] - b0) < 8;
+    return static_cast<double>(n) / static_cast<double>(p.rgb.size() / 3);
+  };
+  EXPECT_GT(share_of(31, 120, 180), 0.1);  // category_colours()[0]
+  EXPECT_GT(share_of(51, 160, 44), 0.1);   // category_colours()[1]
+}
+
 /// Chromium's screenshot of `page` and what it logged from the page's console.
 struct Browsed {
   int status = -1;
