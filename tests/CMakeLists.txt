@@ -1,13 +1,18 @@
 # One GoogleTest binary for the unit tests (one source file per concept, test_<concept>.cpp),
 # registered test by test with CTest. Multi-process tests are added below as their own entries.
 find_package(GTest REQUIRED)
+find_package(PNG REQUIRED)  # reads the headless browser's screenshot of report.html
 include(GoogleTest)
 
 file(GLOB SPRAYPLAN_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(sprayplan_tests ${SPRAYPLAN_UNIT_TESTS})
 target_link_libraries(sprayplan_tests PRIVATE sprayplan::coordinator sprayplan::dds sprayplan::worker sprayplan::core
                       sprayplan::warnings GTest::gtest_main
-                      OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+                      OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json PNG::PNG ZLIB::ZLIB)
+# The progress display and logs are the command line's own (not in a library).
+target_sources(sprayplan_tests PRIVATE ${PROJECT_SOURCE_DIR}/coordinator/progress.cpp)
+target_include_directories(sprayplan_tests PRIVATE ${PROJECT_SOURCE_DIR}/coordinator)
+target_link_libraries(sprayplan_tests PRIVATE CLI11::CLI11)
 # The command-line tests run the real binary.
 add_dependencies(sprayplan_tests sprayplan)
 target_compile_definitions(sprayplan_tests PRIVATE
@@ -33,3 +38,18 @@ add_test(NAME service_netns
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
                  --gtest_filter=Service.*)
 set_tests_properties(service_netns PROPERTIES TIMEOUT 600)
+# The Debian package: CPack builds it, dpkg -x unpacks it into a scratch root, its binary runs.
+add_test(NAME debian_package
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/package ${PROJECT_VERSION})
+set_tests_properties(debian_package PROPERTIES TIMEOUT 600)
+# Build guards: the files .clang-format keeps formatted, and .clang-tidy's checks over them.
+find_program(CLANG_FORMAT clang-format)
+find_program(CLANG_TIDY clang-tidy)
+if(CLANG_FORMAT)
+  add_test(NAME clang_format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh)
+endif()
+if(CLANG_TIDY)
+  add_test(NAME clang_tidy COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tidy_check.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(clang_tidy PROPERTIES TIMEOUT 900)
+endif()

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <cstdio>
 #include <exception>
 #include <set>
 
@@ -23,6 +24,11 @@ namespace {
 
 void notice(const ProgressFn& progress, const std::string& phase) {
   if (progress) progress({phase, 0, 0, 0, 0, 0, 0});
+}
+
+/// A line for the log (ProgressEvent::detail): workers seen, patches assigned, reassigned, done.
+void inform(const ProgressFn& progress, const std::string& phase, int done, int total, const std::string& line) {
+  if (progress) progress({phase, 0, total, 0, done, 0, 0, line});
 }
 
 SolveSettings settings_of(const PlanOptions& o, const DepositionModel& m) {
@@ -184,13 +190,30 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
       }
     }
   } end_on_unwind{transport_, job.job_id};
+  std::set<std::string> seen;
+  int taken_back = scheduler.reassignments();
   while (!scheduler.finished()) {
     if (options_.cancelled && options_.cancelled()) {
       scheduler.cancel();
       transport_.end_job(job.job_id);
       throw JobCancelled();
     }
-    for (const Assignment& a : scheduler.step(transport_.workers(), Clock::now())) transport_.publish_assignment(a);
+    const std::vector<WorkerInfo> workers = transport_.workers();
+    for (const WorkerInfo& w : workers)
+      if (w.alive && seen.insert(w.status.worker_id).second)
+        inform(progress, "worker seen", scheduler.done(), np, "worker " + w.status.worker_id + " seen");
+    for (const Assignment& a : scheduler.step(workers, Clock::now())) {
+      transport_.publish_assignment(a);
+      inform(progress, "patch assigned", scheduler.done(), np,
+             "patch " + std::to_string(a.patch_id) + " assigned to worker " + a.worker_id + " (attempt " +
+                 std::to_string(a.attempt + 1) + ")");
+    }
+    if (scheduler.reassignments() > taken_back) {
+      inform(progress, "patch reassigned", scheduler.done(), np,
+             std::to_string(scheduler.reassignments() - taken_back) +
+                 " patch(es) taken back (worker gone, silent past --ack-timeout or --patch-timeout)");
+      taken_back = scheduler.reassignments();
+    }
     if (scheduler.failed()) {
       transport_.end_job(job.job_id);
       throw environment_error(scheduler.failure());
@@ -201,6 +224,9 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     const bool valid = !res->ok || matches_task(*res, &bad);
     if (!valid) res->error = bad;
     const PatchScheduler::Verdict v = scheduler.on_result(*res, valid, Clock::now());
+    if (!res->ok || !valid)
+      inform(progress, "patch failed", scheduler.done(), np,
+             "patch " + std::to_string(res->patch_id) + " failed on worker " + res->worker_id + ": " + res->error);
     if (scheduler.failed()) {
       transport_.end_job(job.job_id);
       throw environment_error(scheduler.failure());
@@ -220,7 +246,12 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     results[res->patch_id] = std::move(*res);
     status.patches_done = scheduler.done();
     transport_.publish_status(status);
-    if (progress) progress({"patches", 0, 0, 0, scheduler.done(), rep.objective, 0});
+    if (progress) {
+      char line[160];
+      std::snprintf(line, sizeof line, " in %.2f s (%d of %d done)", rep.round_trip_s, scheduler.done(), np);
+      progress({"patches", 0, np, 0, scheduler.done(), rep.objective, 0,
+                "patch " + std::to_string(res->patch_id) + " done by worker " + res->worker_id + line});
+    }
   }
   if (scheduler.first_assignment()) dr.worker_wait_s = std::chrono::duration<double>(*scheduler.first_assignment() - t_patches).count();
   dr.reassignments = scheduler.reassignments();
