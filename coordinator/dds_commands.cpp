@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "dds_transport.h"
+#include "progress.h"
 #include "sprayplan/dist/worker.h"
 #include "sprayplan/error.h"
 
@@ -39,6 +40,9 @@ void add_worker_command(CLI::App& app, WorkerArguments& a, CLI::App** command) {
   w->add_option("--threads", a.threads, "OpenMP threads for the solves (0: all cores)")->capture_default_str();
   w->add_option("--idle-exit", a.idle_exit_s, "leave after this many seconds without work (0: never)")->capture_default_str();
   w->add_flag("-q,--quiet", a.quiet, "print nothing but errors");
+  w->add_option("--log-level", a.log_level,
+                "error, warn (default), info (one line per patch taken, solved or failed, for a journal) or debug")
+      ->capture_default_str();
   *command = w;
 }
 
@@ -87,6 +91,12 @@ int run_worker(const WorkerArguments& a) {
   if (!dds.validate(&why)) throw usage_error(why);
   dist::WorkerOptions wo;
   wo.worker_id = id;
+  const cli::LogLevel level = a.quiet ? cli::LogLevel::kError : cli::parse_log_level(a.log_level);
+  wo.log = [level](bool warning, const std::string& line) {
+    if (level < (warning ? cli::LogLevel::kWarn : cli::LogLevel::kInfo)) return;
+    std::fprintf(stderr, "sprayplan: %s: %s\n", warning ? "warning" : "info", line.c_str());
+    std::fflush(stderr);
+  };
   wo.threads = a.threads;
   wo.idle_exit_s = a.idle_exit_s;
   if (!wo.validate(&why)) throw usage_error(why);

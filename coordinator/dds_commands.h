@@ -16,6 +16,7 @@ struct WorkerArguments {
   double idle_exit_s = 0;
   double lease_s = 2.0;
   bool quiet = false;
+  std::string log_level = "warn";  // info: one line per patch taken, solved or failed
 };
 
 struct CoordinatorArguments {

@@ -2,7 +2,9 @@
 // Fast DDS (tests/test_dds_*.cpp and the multi-process tests).
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <map>
+#include <mutex>
 #include <thread>
 
 #include "sprayplan/dist/coordinator.h"
@@ -43,12 +45,13 @@ struct Cluster {
   std::vector<std::unique_ptr<Worker>> workers;
   std::vector<std::thread> threads;
 
-  void add_worker(const std::string& id) {
+  void add_worker(const std::string& id, std::function<void(bool, const std::string&)> log = {}) {
     endpoints.push_back(hub->worker(id));
     WorkerOptions wo;
     wo.worker_id = id;
     wo.threads = 1;
     wo.status_period_s = 0.05;
+    wo.log = std::move(log);
     workers.push_back(std::make_unique<Worker>(*endpoints.back(), wo));
     Worker* w = workers.back().get();
     threads.emplace_back([w] { w->run(); });
@@ -212,6 +215,38 @@ TEST(Distribution, AWorkerThatComesLateStillGetsWork) {
   const PlanResult r = Coordinator(*side, co).run(small_plane(), o);
   late.join();
   for (const PatchReport& p : r.distribution.patch) EXPECT_EQ(p.worker, "late");
+}
+
+TEST(Distribution, AWorkerLogsEachPatchItTakesAndSolves) {
+  // `sprayplan worker --log-level info`: one journal line per patch taken and per patch solved.
+  const PlanOptions o = small_options();
+  Cluster c;
+  std::mutex m;
+  std::vector<std::pair<bool, std::string>> lines;
+  c.add_worker("w", [&](bool warning, const std::string& line) {
+    std::lock_guard<std::mutex> lock(m);
+    lines.emplace_back(warning, line);
+  });
+  auto side = c.hub->coordinator();
+  CoordinatorOptions co;
+  co.patches = 2;
+  co.job_id = "logged";
+  const PlanResult r = Coordinator(*side, co).run(small_plane(), o);
+  ASSERT_EQ(r.distribution.patch.size(), 2u);
+  std::lock_guard<std::mutex> lock(m);
+  ASSERT_EQ(lines.size(), 4u);
+  for (int p = 0; p < 2; ++p) {
+    int taken = 0, solved = 0;
+    const std::string what = "patch " + std::to_string(p) + " of job logged";
+    for (const auto& [warning, line] : lines) {
+      EXPECT_FALSE(warning) << line;
+      if (line.rfind(what, 0) != 0) continue;
+      taken += line.find(" taken (attempt 1)") != std::string::npos;
+      solved += line.find(" solved in ") != std::string::npos && line.find(" pairs)") != std::string::npos;
+    }
+    EXPECT_EQ(taken, 1) << what;
+    EXPECT_EQ(solved, 1) << what;
+  }
 }
 
 TEST(Distribution, NoWorkerIsAnEnvironmentError) {

@@ -5,8 +5,8 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <map>
 #include <cstdio>
+#include <map>
 #include <thread>
 
 #include "sprayplan/error.h"
@@ -149,6 +149,8 @@ WorkerSummary Worker::run() {
     // Busy at once: the acknowledgement the coordinator waits for (scheduler.h), also while the
     // job and the task are still on their way.
     announce(WorkerState::kBusy, a->job_id, a->patch_id);
+    const std::string what = "patch " + std::to_string(a->patch_id) + " of job " + a->job_id;
+    if (options_.log) options_.log(false, what + " taken (attempt " + std::to_string(a->attempt + 1) + ")");
     // The job and the task are durable, but they may arrive after the assignment.
     std::shared_ptr<const JobDescription> job;
     std::shared_ptr<const PatchTask> task;
@@ -168,6 +170,7 @@ WorkerSummary Worker::run() {
       r.attempt = a->attempt;
       r.ok = false;
       r.error = "worker " + options_.worker_id + ": the job or its task did not arrive within 60 s";
+      if (options_.log) options_.log(true, what + ": " + r.error);
       transport_.publish_result(r);
       announce(WorkerState::kIdle, "", -1);
       continue;
@@ -190,6 +193,12 @@ WorkerSummary Worker::run() {
     }
     r.attempt = a->attempt;
     transport_.publish_result(r);
+    if (options_.log) {
+      char took[64];
+      std::snprintf(took, sizeof took, " in %.2f s", seconds_since(t0));
+      options_.log(!r.ok, r.ok ? what + " solved" + took + " (" + std::to_string(r.pairs) + " pairs)"
+                               : what + " failed" + took + ": " + r.error);
+    }
     summary.busy_s += seconds_since(t0);
     (r.ok ? summary.patches_solved : summary.patches_failed) += 1;
     last_work = Clock::now();

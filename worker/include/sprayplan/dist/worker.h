@@ -7,6 +7,7 @@
 #include <atomic>
 #include <memory>
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "sprayplan/deposition.h"
@@ -20,6 +21,9 @@ struct WorkerOptions {
   int threads = 0;         // OpenMP threads for this worker's solves; 0: all cores
   double idle_exit_s = 0;  // leave after this long without an assignment; 0: never
   double status_period_s = 0.5;
+  /// One line per event for a journal: a patch taken, solved or failed (warning = false for the
+  /// first two). Called from run()'s thread; unset: silent.
+  std::function<void(bool warning, const std::string& line)> log;
   bool validate(std::string* error) const;
 };
 
