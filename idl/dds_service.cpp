@@ -156,6 +156,12 @@ struct ServiceEndpoint::Impl {
   Impl(Role r, int keep) : role(r), keep_results(keep), rejects(r == Role::kService ? "service" : "client") {}
 
   fdds::Topic* topic(const char* name, fdds::TopicDataType* type) {
+    // No XTypes type information in discovery for the plant-facing topics: Cyclone DDS 0.10
+    // rejects the TYPE_INFORMATION parameter Fast DDS 2.9 sends ("invalid parameter list ...
+    // pid 75 (TYPE_INFORMATION) invalid") and with it the whole endpoint, so a Cyclone client
+    // never matched. Without it both sides match by topic and type name (deploy/README.md).
+    type->auto_fill_type_information(false);
+    type->auto_fill_type_object(false);
     fdds::TypeSupport ts(type);
     if (ts.register_type(participant) != ReturnCode_t::RETCODE_OK)
       throw environment_error(std::string("dds: cannot register the type of ") + name);
