@@ -45,6 +45,7 @@ add_subdirectory(core)
 add_subdirectory(idl)
 add_subdirectory(worker)
 add_subdirectory(coordinator)
+add_subdirectory(cyclone)
 include(deploy/packaging.cmake)
 
 if(SPRAYPLAN_BUILD_TESTS)

@@ -16,6 +16,8 @@ packages=(
   libegl-dev libopengl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   # DDS middleware
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
+  # a second DDS vendor: sprayplan-cyclone-client (Eclipse Cyclone DDS 0.10, its idlc)
+  cyclonedds-dev cyclonedds-tools
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev iproute2 python3
   # report.html test: a headless browser opens it; libpng reads its screenshot
