@@ -23,7 +23,7 @@ target_compile_definitions(sprayplan_tests PRIVATE
 # The DDS transport tests (DdsTransport.*; DdsHelper.* are their child processes' entry points)
 # run as one entry inside a loopback-only network namespace where `ip netns` is permitted.
 gtest_discover_tests(sprayplan_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
-                     TEST_FILTER "-DdsTransport.*:DdsHelper.*:MultiProcess.*:Service.*")
+                     TEST_FILTER "-DdsTransport.*:DdsHelper.*:MultiProcess.*:Service.*:CycloneClient.*")
 add_test(NAME dds_transport_netns
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
                  --gtest_filter=DdsTransport.*)
@@ -38,6 +38,18 @@ add_test(NAME service_netns
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
                  --gtest_filter=Service.*)
 set_tests_properties(service_netns PROPERTIES TIMEOUT 600)
+# The Cyclone DDS client against the Fast DDS service (domain 210), likewise isolated; only where
+# Cyclone is (cyclone/CMakeLists.txt).
+if(SPRAYPLAN_HAVE_CYCLONE)
+  add_dependencies(sprayplan_tests sprayplan-cyclone-client sprayplan-cyclone-example)
+  target_compile_definitions(sprayplan_tests PRIVATE
+                             SPRAYPLAN_CYCLONE_CLIENT="$<TARGET_FILE:sprayplan-cyclone-client>"
+                             SPRAYPLAN_CYCLONE_EXAMPLE="$<TARGET_FILE:sprayplan-cyclone-example>")
+  add_test(NAME cyclone_client_netns
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
+                   --gtest_filter=CycloneClient.*)
+  set_tests_properties(cyclone_client_netns PROPERTIES TIMEOUT 180)
+endif()
 # The Debian package: CPack builds it, dpkg -x unpacks it into a scratch root, its binary runs.
 add_test(NAME debian_package
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR}

@@ -42,9 +42,10 @@ struct Process {
   }
 };
 
-/// Starts the sprayplan binary with `args`, its output into `log`.
-inline std::unique_ptr<Process> start(const std::vector<std::string>& args, const std::string& log) {
-  std::vector<std::string> a{SPRAYPLAN_BINARY};
+/// Starts `binary` with `args`, its output into `log`.
+inline std::unique_ptr<Process> start_program(const std::string& binary, const std::vector<std::string>& args,
+                                              const std::string& log) {
+  std::vector<std::string> a{binary};
   a.insert(a.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (std::string& s : a) argv.push_back(s.data());
@@ -58,6 +59,11 @@ inline std::unique_ptr<Process> start(const std::vector<std::string>& args, cons
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) p->pid = -1;
   return p;
+}
+
+/// Starts the sprayplan binary with `args`, its output into `log`.
+inline std::unique_ptr<Process> start(const std::vector<std::string>& args, const std::string& log) {
+  return start_program(SPRAYPLAN_BINARY, args, log);
 }
 
 }  // namespace sprayplan::test

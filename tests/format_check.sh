@@ -11,6 +11,7 @@ files=(
   core/src/report_html.cpp coordinator/progress.h coordinator/progress.cpp
   tests/test_subdivision.cpp tests/test_image.cpp tests/test_colour_scale.cpp tests/test_surface_render.cpp
   tests/test_report_html.cpp tests/test_progress.cpp tests/test_output_contract.cpp
+  cyclone/cyclone_client.cpp tests/test_cyclone_client.cpp deploy/examples/cyclone_plant.c
 )
 clang-format --dry-run -Werror "${files[@]}"
 echo "format_check: ${#files[@]} files formatted"
