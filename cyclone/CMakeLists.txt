@@ -7,9 +7,16 @@ find_package(CycloneDDS CONFIG QUIET)
 # program idlc_generate() would stop the configuration with a fatal error.
 find_program(SPRAYPLAN_IDLC idlc)
 if(NOT CycloneDDS_FOUND OR NOT SPRAYPLAN_IDLC)
-  message(STATUS "sprayplan-cyclone-client skipped: Eclipse Cyclone DDS not found (CMake package: "
-                 "${CycloneDDS_FOUND}, idlc: ${SPRAYPLAN_IDLC}); deploy/install-deps.sh installs "
-                 "cyclonedds-dev and cyclonedds-tools")
+  set(missing)
+  if(NOT CycloneDDS_FOUND)
+    list(APPEND missing "its CMake package (cyclonedds-dev)")
+  endif()
+  if(NOT SPRAYPLAN_IDLC)
+    list(APPEND missing "idlc (cyclonedds-tools)")
+  endif()
+  list(JOIN missing " and " missing)
+  message(STATUS "sprayplan-cyclone-client skipped: Eclipse Cyclone DDS not found, missing ${missing}; "
+                 "deploy/install-deps.sh installs cyclonedds-dev and cyclonedds-tools")
   set(SPRAYPLAN_HAVE_CYCLONE OFF PARENT_SCOPE)
   return()
 endif()
