@@ -23,9 +23,13 @@ dpkg-deb --field "$deb" Depends >"$scratch/depends"
 for lib in libfastrtps libembree3 libassimp libegl-mesa0 libgl1-mesa-dri fastdds-tools; do
   grep -q "$lib" "$scratch/depends" || fail "Depends lacks $lib: $(cat "$scratch/depends")"
 done
-dpkg-deb --ctrl-tarfile "$deb" | tar -t | grep -q '^./conffiles$' || fail "no conffiles"
-dpkg-deb --ctrl-tarfile "$deb" | tar -xO ./conffiles | grep -qx /etc/sprayplan/lan.xml || fail "lan.xml is no conffile"
-dpkg-deb --ctrl-tarfile "$deb" | tar -t | grep -q '^./postinst$' || fail "no postinst"
+# Listed into variables first: with pipefail, `grep -q` quitting early can SIGPIPE tar and fail
+# the pipeline although the line was there (seen once in a full ctest run).
+control=$(dpkg-deb --ctrl-tarfile "$deb" | tar -t)
+grep -q '^./conffiles$' <<<"$control" || fail "no conffiles"
+conffiles=$(dpkg-deb --ctrl-tarfile "$deb" | tar -xO ./conffiles)
+grep -qx /etc/sprayplan/lan.xml <<<"$conffiles" || fail "lan.xml is no conffile"
+grep -q '^./postinst$' <<<"$control" || fail "no postinst"
 
 root=$scratch/root
 dpkg -x "$deb" "$root"
