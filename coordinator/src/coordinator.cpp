@@ -202,17 +202,19 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     for (const WorkerInfo& w : workers)
       if (w.alive && seen.insert(w.status.worker_id).second)
         inform(progress, "worker seen", scheduler.done(), np, "worker " + w.status.worker_id + " seen");
-    for (const Assignment& a : scheduler.step(workers, Clock::now())) {
-      transport_.publish_assignment(a);
-      inform(progress, "patch assigned", scheduler.done(), np,
-             "patch " + std::to_string(a.patch_id) + " assigned to worker " + a.worker_id + " (attempt " +
-                 std::to_string(a.attempt + 1) + ")");
-    }
+    const std::vector<Assignment> assignments = scheduler.step(workers, Clock::now());
+    // A patch taken back in this step may be assigned again in it: the log says so in that order.
     if (scheduler.reassignments() > taken_back) {
       inform(progress, "patch reassigned", scheduler.done(), np,
              std::to_string(scheduler.reassignments() - taken_back) +
                  " patch(es) taken back (worker gone, silent past --ack-timeout or --patch-timeout)");
       taken_back = scheduler.reassignments();
+    }
+    for (const Assignment& a : assignments) {
+      transport_.publish_assignment(a);
+      inform(progress, "patch assigned", scheduler.done(), np,
+             "patch " + std::to_string(a.patch_id) + " assigned to worker " + a.worker_id + " (attempt " +
+                 std::to_string(a.attempt + 1) + ")");
     }
     if (scheduler.failed()) {
       transport_.end_job(job.job_id);
