@@ -20,7 +20,6 @@
 #include "job_journal.h"
 #include "json_config.h"
 #include "progress.h"
-#include "sprayplan/atomic_file.h"
 #include "sprayplan/dist/coordinator.h"
 #include "sprayplan/error.h"
 #include "sprayplan/mesh_io.h"
@@ -553,15 +552,7 @@ int run_submit(SubmitArguments& a, CLI::App& command) {
           continue;  // the result follows its final progress
         }
         if (res->state == ServiceState::kSucceeded) {
-          std::error_code ec;
-          fs::create_directories(a.out_dir, ec);
-          if (ec) throw environment_error("cannot create " + a.out_dir + ": " + ec.message());
-          AtomicFile g(a.out_dir + "/guns.csv");
-          g.write(res->guns_csv);
-          g.commit();
-          AtomicFile j(a.out_dir + "/report.json");
-          j.write(res->report_json);
-          j.commit();
+          write_result_texts(a.out_dir, res->guns_csv, res->report_json);
           std::printf("sprayplan: wrote %s/{guns.csv,report.json}: job %s, %ld guns, %ld samples; reachable interior "
                       "mean %.3f %%, max %.3f %%; %.2f s\n",
                       a.out_dir.c_str(), r.job_id.c_str(), res->guns, res->samples,

@@ -23,10 +23,10 @@
 #include <vector>
 
 #include "sprayplan.h"  // idlc's C types
-#include "sprayplan/atomic_file.h"
 #include "sprayplan/cyclone_localhost_config.h"
 #include "sprayplan/error.h"
 #include "sprayplan/mesh_io.h"
+#include "sprayplan/outputs.h"
 
 namespace {
 
@@ -207,18 +207,12 @@ int submit(const Args& a) {
         status = std::string(res->message).rfind("bad request", 0) == 0 ? 2 : 4;
         break;
       }
-      std::error_code ec;
-      fs::create_directories(a.out_dir, ec);
-      if (ec) {
-        dds_return_loan(result_r.h, samples, m);
-        throw environment_error("cannot create " + a.out_dir + ": " + ec.message());
+      try {
+        write_result_texts(a.out_dir, res->guns_csv, res->report_json);
+      } catch (...) {
+        dds_return_loan(result_r.h, samples, m);  // the loan goes back whatever the disk says
+        throw;
       }
-      AtomicFile g(a.out_dir + "/guns.csv");
-      g.write(res->guns_csv);
-      g.commit();
-      AtomicFile j(a.out_dir + "/report.json");
-      j.write(res->report_json);
-      j.commit();
       std::printf(
           "sprayplan-cyclone-client: wrote %s/{guns.csv,report.json}: job %s, %u guns, %u samples; reachable "
           "interior mean %.3f %%, max %.3f %%; %.2f s\n",

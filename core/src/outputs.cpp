@@ -116,6 +116,18 @@ VertexColors error_colors(const Eigen::VectorXd& e, double scale) {
   return c;
 }
 
+void write_result_texts(const std::string& dir, const std::string& guns_csv, const std::string& report_json) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw environment_error("cannot create " + dir + ": " + ec.message());
+  AtomicFile g(dir + "/guns.csv");
+  g.write(guns_csv);
+  g.commit();
+  AtomicFile j(dir + "/report.json");
+  j.write(report_json);
+  j.commit();
+}
+
 void write_guns_csv(const std::string& path, const GunState& g, const std::vector<std::uint8_t>& on_strip) {
   AtomicFile out(path);
   std::FILE* f = out.file();

@@ -36,6 +36,9 @@ void write_outputs(const std::string& dir, const PlanResult& result, const RunIn
 GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_strip = nullptr);
 
 void write_guns_csv(const std::string& path, const GunState& guns, const std::vector<std::uint8_t>& on_strip);
+/// A job's result as a client receives it (service result topic): guns.csv, then report.json last,
+/// each atomically, into `dir` (created). Error(kEnvironment) when the folder cannot be made.
+void write_result_texts(const std::string& dir, const std::string& guns_csv, const std::string& report_json);
 
 /// Red for too thick, blue for too thin, white on target; |e| ≥ scale saturates.
 VertexColors error_colors(const Eigen::VectorXd& rel_error, double scale);
