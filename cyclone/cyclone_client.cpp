@@ -119,12 +119,13 @@ int submit(const Args& a) {
   // Cyclone warns on stderr of every remote endpoint it cannot use: here the service's
   // protocol-internal ones, whose Fast DDS type information it rejects (deploy/README.md).
   if (!a.verbose) dds_set_log_mask(DDS_LC_FATAL | DDS_LC_ERROR);
-  // The built-in localhost-only configuration, unless the plant names its own.
+  // The built-in localhost-only configuration, unless the plant names its own. An explicit
+  // dds_create_domain does not read CYCLONEDDS_URI itself (NULL is Cyclone's defaults, with
+  // multicast on every interface): the variable's text is passed on.
   const char* uri = std::getenv("CYCLONEDDS_URI");
   const bool own_config = uri != nullptr && *uri != '\0';
-  Entity domain(
-      dds_create_domain(static_cast<dds_domainid_t>(a.domain), own_config ? nullptr : kCycloneLocalhostConfig),
-      "domain");
+  Entity domain(dds_create_domain(static_cast<dds_domainid_t>(a.domain), own_config ? uri : kCycloneLocalhostConfig),
+                "domain");
   Entity participant(dds_create_participant(static_cast<dds_domainid_t>(a.domain), nullptr, nullptr), "participant");
   Entity request_t(
       dds_create_topic(participant.h, &sprayplan_dds_JobRequest_desc, "sprayplan/job_request", nullptr, nullptr),
