@@ -26,6 +26,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
+find_package(OpenSSL 3 REQUIRED)       # the security folder's check (idl/dds_security.cpp)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 find_path(LBFGSPP_INCLUDE_DIR LBFGSB.h REQUIRED)
 # libmetis-dev ships neither a CMake nor a pkg-config file.

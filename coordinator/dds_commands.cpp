@@ -22,11 +22,13 @@ extern "C" void stop_worker(int) {
   if (dist::Worker* w = g_worker.load()) w->stop();
 }
 
-void add_dds_options(CLI::App& app, int& domain, std::string& profile, double& lease) {
+void add_dds_options(CLI::App& app, int& domain, std::string& profile, std::string& security, double& lease) {
   app.add_option("--domain", domain, "DDS domain id (0-232); every cell and every test its own")->required();
   app.add_option("--profile", profile,
                  "Fast DDS XML profile file (default: the built-in localhost-only profile: shared memory and "
                  "UDPv4 on 127.0.0.1)");
+  app.add_option("--security", security,
+                 "DDS-Security: this participant's folder from deploy/security/make-pki.sh (identity, CAs, governance, permissions); default: none");
   app.add_option("--lease", lease, "liveliness lease (s): a worker that dies is noticed after about this long")
       ->capture_default_str();
 }
@@ -35,7 +37,7 @@ void add_dds_options(CLI::App& app, int& domain, std::string& profile, double& l
 
 void add_worker_command(CLI::App& app, WorkerArguments& a, CLI::App** command) {
   CLI::App* w = app.add_subcommand("worker", "serve patches of distributed jobs until stopped (SIGINT/SIGTERM)");
-  add_dds_options(*w, a.domain, a.profile, a.lease_s);
+  add_dds_options(*w, a.domain, a.profile, a.security, a.lease_s);
   w->add_option("--id", a.id, "worker id, unique in the domain (default: host:pid)");
   w->add_option("--threads", a.threads, "OpenMP threads for the solves (0: all cores)")->capture_default_str();
   w->add_option("--idle-exit", a.idle_exit_s, "leave after this many seconds without work (0: never)")->capture_default_str();
@@ -57,7 +59,7 @@ void add_coordinator_command(CLI::App& app, CoordinatorArguments& a, std::string
   c->add_option("--overlap", a.plan.overlap, "patch overlap in visibility hops")->capture_default_str();
   c->add_option("--global-iterations", a.plan.global_iterations, "iterations of the final descent over all guns")
       ->capture_default_str();
-  add_dds_options(*c, a.domain, a.profile, a.lease_s);
+  add_dds_options(*c, a.domain, a.profile, a.security, a.lease_s);
   c->add_option("--min-workers", a.min_workers, "wait for this many workers before assigning")->capture_default_str();
   c->add_option("--worker-wait", a.worker_wait_s, "fail (exit 4) when they have not come after this many seconds")
       ->capture_default_str();
@@ -85,6 +87,7 @@ int run_worker(const WorkerArguments& a) {
   dist::DdsOptions dds;
   dds.domain_id = a.domain;
   dds.profile_file = a.profile;
+  dds.security_dir = a.security;
   dds.lease_s = a.lease_s;
   dds.participant_name = "sprayplan worker " + id;
   std::string why;

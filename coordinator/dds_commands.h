@@ -11,6 +11,7 @@ namespace sprayplan::cli {
 struct WorkerArguments {
   int domain = 0;
   std::string profile;
+  std::string security;  // a make-pki.sh folder (docs/security.md); empty: no DDS-Security
   std::string id;
   int threads = 0;
   double idle_exit_s = 0;
@@ -23,6 +24,7 @@ struct CoordinatorArguments {
   PlanArguments plan;
   int domain = 0;
   std::string profile;
+  std::string security;
   int min_workers = 1;
   double worker_wait_s = 60;
   double patch_timeout_s = 0;

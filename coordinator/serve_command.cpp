@@ -49,15 +49,19 @@ const std::set<std::string>& refused_keys() {
   return k;
 }
 
-void add_dds(CLI::App& c, int& domain, std::string& profile) {
+void add_dds(CLI::App& c, int& domain, std::string& profile, std::string& security) {
   c.add_option("--domain", domain, "DDS domain id (0-232)")->required();
   c.add_option("--profile", profile, "Fast DDS XML profile file (default: the built-in localhost-only profile)");
+  c.add_option("--security", security,
+               "DDS-Security: this participant's folder from deploy/security/make-pki.sh (identity, CAs, governance, permissions); default: none");
 }
 
-dist::DdsOptions dds_options(int domain, const std::string& profile, const std::string& name) {
+dist::DdsOptions dds_options(int domain, const std::string& profile, const std::string& security,
+                             const std::string& name) {
   dist::DdsOptions o;
   o.domain_id = domain;
   o.profile_file = profile;
+  o.security_dir = security;
   o.participant_name = name;
   std::string why;
   if (!o.validate(&why)) throw usage_error(why);
@@ -115,9 +119,9 @@ class Service {
   explicit Service(const ServeArguments& a)
       : a_(a),
         journal_(a.state_dir),
-        endpoint_(dds_options(a.domain, a.profile, "sprayplan serve"), dist::ServiceEndpoint::Role::kService,
+        endpoint_(dds_options(a.domain, a.profile, a.security, "sprayplan serve"), dist::ServiceEndpoint::Role::kService,
                   a.keep_results) {
-    dist::DdsOptions t = dds_options(a.domain, a.profile, "sprayplan serve coordinator");
+    dist::DdsOptions t = dds_options(a.domain, a.profile, a.security, "sprayplan serve coordinator");
     t.lease_s = a.lease_s;
     t.max_worker_lease_s = a.max_worker_lease_s;
     std::string why;
@@ -418,7 +422,7 @@ std::string default_job_id(const std::string& workpiece) {
 
 /// The options given on the submit command line, as a request's options_json.
 std::string given_options(CLI::App& command) {
-  static const std::set<std::string> own{"domain", "profile", "output", "wait", "timeout", "job-id", "help"};
+  static const std::set<std::string> own{"domain", "profile", "security", "output", "wait", "timeout", "job-id", "help"};
   json j = json::object();
   for (const CLI::Option* opt : command.get_options()) {
     if (opt->count() == 0 || opt->get_lnames().empty()) continue;
@@ -439,7 +443,7 @@ ServiceCommands add_service_commands(CLI::App& app, ServeArguments& s, SubmitArg
                                      CancelArguments& c) {
   ServiceCommands out;
   CLI::App* serve = app.add_subcommand("serve", "a long-running job service over DDS (SIGTERM stops it cleanly)");
-  add_dds(*serve, s.domain, s.profile);
+  add_dds(*serve, s.domain, s.profile, s.security);
   serve->add_option("--state-dir", s.state_dir, "journal and outputs (DIR/jobs/<job id>/)")->required();
   serve->add_option("--max-queued", s.max_queued, "refuse a job when this many are queued")->capture_default_str();
   serve->add_option("--keep-results", s.keep_results, "results kept durable for late readers")->capture_default_str();
@@ -460,7 +464,7 @@ ServiceCommands add_service_commands(CLI::App& app, ServeArguments& s, SubmitArg
   CLI::App* submit = app.add_subcommand("submit", "send a job to `sprayplan serve` and (with --wait) write its outputs");
   submit->add_option("workpiece", u.workpiece, "mesh file")->required();
   submit->add_option("-o,--output", u.out_dir, "output folder (guns.csv and report.json)")->required();
-  add_dds(*submit, u.domain, u.profile);
+  add_dds(*submit, u.domain, u.profile, u.security);
   add_model_options(*submit, u.plan);
   add_solver_options(*submit, u.plan);
   submit->add_option("--patches", u.plan.patches, "patches to cut the workpiece into")->capture_default_str();
@@ -474,14 +478,14 @@ ServiceCommands add_service_commands(CLI::App& app, ServeArguments& s, SubmitArg
   out.submit = submit;
 
   CLI::App* jobs = app.add_subcommand("jobs", "list the jobs of a service and their states");
-  add_dds(*jobs, j.domain, j.profile);
+  add_dds(*jobs, j.domain, j.profile, j.security);
   jobs->add_flag("--json", j.json, "one JSON object a line");
   jobs->add_option("--wait", j.wait_s, "seconds to listen for the service")->capture_default_str();
   out.jobs = jobs;
 
   CLI::App* cancel = app.add_subcommand("cancel", "cancel a queued or running job of a service");
   cancel->add_option("job_id", c.job_id, "the job")->required();
-  add_dds(*cancel, c.domain, c.profile);
+  add_dds(*cancel, c.domain, c.profile, c.security);
   cancel->add_option("--timeout", c.timeout_s, "seconds to wait for the service's answer")->capture_default_str();
   out.cancel = cancel;
   return out;
@@ -520,7 +524,7 @@ int run_submit(SubmitArguments& a, CLI::App& command) {
   char host[256] = {0};
   gethostname(host, sizeof host - 1);
   r.client = std::string("sprayplan submit on ") + host + ":" + std::to_string(getpid());
-  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, "sprayplan submit"), dist::ServiceEndpoint::Role::kClient);
+  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, a.security, "sprayplan submit"), dist::ServiceEndpoint::Role::kClient);
   ep.publish_request(r);
   const double limit = a.timeout_s > 0 ? a.timeout_s : a.wait ? 0 : 30;
   const auto t0 = Clock::now();
@@ -571,11 +575,15 @@ int run_submit(SubmitArguments& a, CLI::App& command) {
 }
 
 int run_jobs(const JobsArguments& a) {
-  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, "sprayplan jobs"), dist::ServiceEndpoint::Role::kClient);
+  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, a.security, "sprayplan jobs"), dist::ServiceEndpoint::Role::kClient);
   const auto t0 = Clock::now();
   while (!ep.service_present() && seconds_since(t0) < a.wait_s) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  if (!ep.service_present())
-    throw environment_error("no service on domain " + std::to_string(a.domain) + " within " + std::to_string(a.wait_s) + " s");
+  if (!ep.service_present()) {
+    char wait[32];
+    std::snprintf(wait, sizeof wait, "%g", a.wait_s);
+    throw environment_error("no service on domain " + std::to_string(a.domain) + " within " + wait + " s" +
+                            (a.security.empty() ? "" : " (or none that accepts this client's certificate)"));
+  }
   // The durable states follow the match.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const auto& all = ep.progress();
@@ -602,7 +610,7 @@ int run_jobs(const JobsArguments& a) {
 }
 
 int run_cancel(const CancelArguments& a) {
-  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, "sprayplan cancel"), dist::ServiceEndpoint::Role::kClient);
+  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, a.security, "sprayplan cancel"), dist::ServiceEndpoint::Role::kClient);
   ep.publish_cancel(a.job_id);
   const auto t0 = Clock::now();
   while (seconds_since(t0) < a.timeout_s) {

@@ -1,6 +1,6 @@
 #pragma once
 // The job service and its clients over DDS (issue 9):
-//   sprayplan serve --domain D --state-dir DIR [--profile F] [--max-queued N]
+//   sprayplan serve --domain D --state-dir DIR [--profile F] [--security DIR] [--max-queued N]
 //   sprayplan submit WORKPIECE --domain D -o DIR [plan options] [--wait] [--timeout S]
 //   sprayplan jobs --domain D [--json]
 //   sprayplan cancel JOB_ID --domain D
@@ -15,7 +15,7 @@ namespace sprayplan::cli {
 
 struct ServeArguments {
   int domain = 0;
-  std::string profile, state_dir;
+  std::string profile, security, state_dir;  // security: a make-pki.sh folder (docs/security.md)
   int max_queued = 16;
   int keep_results = 32;
   int min_workers = 1;
@@ -26,21 +26,21 @@ struct ServeArguments {
 struct SubmitArguments {
   PlanArguments plan;
   int domain = 0;
-  std::string profile, workpiece, out_dir, job_id;
+  std::string profile, security, workpiece, out_dir, job_id;
   bool wait = false;
   double timeout_s = 0;
 };
 
 struct JobsArguments {
   int domain = 0;
-  std::string profile;
+  std::string profile, security;
   bool json = false;
   double wait_s = 2;
 };
 
 struct CancelArguments {
   int domain = 0;
-  std::string profile, job_id;
+  std::string profile, security, job_id;
   double timeout_s = 5;
 };
 

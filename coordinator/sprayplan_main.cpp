@@ -224,6 +224,7 @@ int run(int argc, char** argv) {
     dist::DdsOptions dds;
     dds.domain_id = coord_args.domain;
     dds.profile_file = coord_args.profile;
+    dds.security_dir = coord_args.security;
     dds.lease_s = coord_args.lease_s;
     dds.max_worker_lease_s = coord_args.max_worker_lease_s;
     dds.participant_name = "sprayplan coordinator";

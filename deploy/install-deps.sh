@@ -16,6 +16,9 @@ packages=(
   libegl-dev libopengl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   # DDS middleware
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
+  # DDS-Security: the cell's PKI (deploy/security/make-pki.sh) and the check of a participant's
+  # security folder before Fast DDS reads it; tcpdump captures the wire in the security tests
+  openssl libssl-dev tcpdump
   # a second DDS vendor: sprayplan-cyclone-client (Eclipse Cyclone DDS 0.10, its idlc)
   cyclonedds-dev cyclonedds-tools
   # tests and benchmarks

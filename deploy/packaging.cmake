@@ -3,8 +3,9 @@
 #   /etc/sprayplan/{localhost,lan,discovery-server}.xml   DDS profiles (conffiles)
 #   /usr/lib/systemd/system/*.service                    every unit in deploy/systemd
 #   /usr/share/man/man1/sprayplan.1.gz                   generated from --help by help2man
+#   /usr/bin/sprayplan-make-pki                          deploy/security/make-pki.sh: a cell's DDS-Security PKI
 #   /usr/share/bash-completion/completions/sprayplan
-#   /usr/share/doc/sprayplan/{README.md,deploy-README.md,copyright}
+#   /usr/share/doc/sprayplan/{README.md,deploy-README.md,security.md,copyright}
 # The package's dependencies come from dpkg-shlibdeps (the libraries the binary links) plus
 # what the units and EGL need at run time. deploy/README.md describes the install.
 include(GNUInstallDirs)
@@ -19,6 +20,9 @@ install(FILES ${PROJECT_SOURCE_DIR}/deploy/bash-completion/sprayplan
 install(FILES ${PROJECT_SOURCE_DIR}/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/deploy/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR} RENAME deploy-README.md)
 install(FILES ${PROJECT_SOURCE_DIR}/deploy/debian/copyright DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/deploy/security/make-pki.sh DESTINATION ${CMAKE_INSTALL_BINDIR}
+        RENAME sprayplan-make-pki)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/security.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 # The man page, from the binary's own --help (help2man, a Debian package): it cannot drift
 # from the options. Without help2man the build says so and the package has no man page.
@@ -61,7 +65,8 @@ set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 # fastdds: the units' shared-memory clean-up; Mesa's EGL and llvmpipe: --visibility egl and the
 # report's pictures on PCs without a GPU driver; adduser: the postinst's system user.
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "fastdds-tools, libegl-mesa0, libgl1-mesa-dri, adduser")
+# openssl: sprayplan-make-pki builds the PKI with its command line.
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "fastdds-tools, libegl-mesa0, libgl1-mesa-dri, adduser, openssl")
 set(CPACK_DEBIAN_PACKAGE_SUGGESTS "chromium | firefox-esr, meshlab | f3d")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
     ${PROJECT_SOURCE_DIR}/deploy/debian/conffiles ${PROJECT_SOURCE_DIR}/deploy/debian/postinst)

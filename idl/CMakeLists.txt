@@ -35,10 +35,10 @@ configure_file(localhost_profile.h.in ${CMAKE_CURRENT_BINARY_DIR}/embedded/spray
 
 # sprayplan::dds — the conversion between protocol messages and DDS samples (with validation of
 # every received sample) and the Fast DDS transport.
-add_library(sprayplan_dds dds_convert.cpp dds_transport.cpp dds_service.cpp job_journal.cpp)
+add_library(sprayplan_dds dds_convert.cpp dds_transport.cpp dds_service.cpp dds_security.cpp job_journal.cpp)
 add_library(sprayplan::dds ALIAS sprayplan_dds)
 target_include_directories(sprayplan_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                            PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/embedded)
 target_link_libraries(sprayplan_dds PUBLIC sprayplan::idl_types sprayplan::worker sprayplan::core fastrtps fastcdr
-                      PRIVATE sprayplan::warnings nlohmann_json::nlohmann_json)
+                      PRIVATE sprayplan::warnings nlohmann_json::nlohmann_json OpenSSL::Crypto)
 set_target_properties(sprayplan_dds PROPERTIES POSITION_INDEPENDENT_CODE ON)

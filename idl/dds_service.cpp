@@ -18,6 +18,7 @@
 
 #include "dds_convert.h"
 #include "dds_participant.h"
+#include "dds_security.h"
 #include "sprayplan/error.h"
 #include "sprayplanPubSubTypes.h"
 
@@ -275,7 +276,8 @@ ServiceEndpoint::ServiceEndpoint(const DdsOptions& o, Role role, int keep_result
                : o.participant_name);
   Impl& m = *impl_;
   m.participant = fdds::DomainParticipantFactory::get_instance()->create_participant(
-      static_cast<fdds::DomainId_t>(o.domain_id), qos, nullptr, fdds::StatusMask::none());
+      static_cast<fdds::DomainId_t>(o.domain_id), qos, o.security_dir.empty() ? nullptr : security_listener(),
+      fdds::StatusMask::none());
   if (!m.participant) throw environment_error("dds: cannot create a participant on domain " + std::to_string(o.domain_id));
   try {
     m.request_t = m.topic("sprayplan/job_request", new d::JobRequestPubSubType());

@@ -28,6 +28,7 @@
 
 #include "dds_convert.h"
 #include "dds_participant.h"
+#include "dds_security.h"
 #include "sprayplan/error.h"
 #include "sprayplan/localhost_profile.h"  // generated at configure time from deploy/profiles/localhost.xml
 #include "sprayplanPubSubTypes.h"
@@ -123,6 +124,7 @@ fdds::DomainParticipantQos dds_participant_qos(const DdsOptions& o) {
   auto& disc = qos.wire_protocol().builtin.discovery_config;
   disc.leaseDuration = seconds(std::max(o.participant_lease_s, o.lease_s));
   disc.leaseDuration_announcementperiod = seconds(o.lease_s / 4);
+  if (!o.security_dir.empty()) add_security(check_security_folder(o.security_dir), qos);
   return qos;
 }
 
@@ -233,7 +235,8 @@ class Participant {
     fdds::DomainParticipantQos qos = participant_qos(o);
     qos.name(o.participant_name.empty() ? default_name : o.participant_name);
     participant_ = fdds::DomainParticipantFactory::get_instance()->create_participant(
-        static_cast<fdds::DomainId_t>(o.domain_id), qos, nullptr, fdds::StatusMask::none());
+        static_cast<fdds::DomainId_t>(o.domain_id), qos, o.security_dir.empty() ? nullptr : security_listener(),
+        fdds::StatusMask::none());
     if (!participant_)
       throw environment_error("dds: cannot create a participant on domain " + std::to_string(o.domain_id) +
                               " (check the profile's transports and that /dev/shm is writable)");

@@ -54,6 +54,10 @@ namespace sprayplan::dist {
 struct DdsOptions {
   int domain_id = 0;         // 0–232; each test and each independent cell uses its own
   std::string profile_file;  // empty: the built-in localhost profile
+  /// DDS-Security: one participant's folder from deploy/security/make-pki.sh (its identity, the
+  /// two CA certificates, the signed governance and its signed permissions; dds_security.h).
+  /// Empty: plain DDS. Checked when the participant is made: a bad file is an environment_error.
+  std::string security_dir;
   std::string participant_name;  // shown by DDS tools; default "sprayplan coordinator"/"sprayplan worker <id>"
   /// Status writer liveliness, s; announcements every lease/4. A worker that dies without leaving
   /// is marked alive = false after about this long.

@@ -15,15 +15,20 @@ target_include_directories(sprayplan_tests PRIVATE ${PROJECT_SOURCE_DIR}/coordin
 target_link_libraries(sprayplan_tests PRIVATE CLI11::CLI11)
 # The command-line tests run the real binary.
 add_dependencies(sprayplan_tests sprayplan)
+# The DDS-Security tests' red-team participant (forged results of the right shape).
+add_executable(sprayplan_test_forger dds_forger.cpp)
+target_link_libraries(sprayplan_test_forger PRIVATE sprayplan::dds sprayplan::warnings nlohmann_json::nlohmann_json)
+add_dependencies(sprayplan_tests sprayplan_test_forger)
 target_compile_definitions(sprayplan_tests PRIVATE
   SPRAYPLAN_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
   SPRAYPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   SPRAYPLAN_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp"
-  SPRAYPLAN_BINARY="$<TARGET_FILE:sprayplan>")
+  SPRAYPLAN_BINARY="$<TARGET_FILE:sprayplan>"
+  SPRAYPLAN_FORGER="$<TARGET_FILE:sprayplan_test_forger>")
 # The DDS transport tests (DdsTransport.*; DdsHelper.* are their child processes' entry points)
 # run as one entry inside a loopback-only network namespace where `ip netns` is permitted.
 gtest_discover_tests(sprayplan_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
-                     TEST_FILTER "-DdsTransport.*:DdsHelper.*:MultiProcess.*:Service.*:CycloneClient.*")
+                     TEST_FILTER "-DdsTransport.*:DdsHelper.*:MultiProcess.*:Service.*:CycloneClient.*:SecureDds.*")
 add_test(NAME dds_transport_netns
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
                  --gtest_filter=DdsTransport.*)
@@ -38,6 +43,12 @@ add_test(NAME service_netns
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
                  --gtest_filter=Service.*)
 set_tests_properties(service_netns PROPERTIES TIMEOUT 600)
+# DDS-Security (SecureDds.*: make-pki.sh, secure jobs, rejected and forged participants, the
+# wire), likewise isolated.
+add_test(NAME security_netns
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_netns.sh $<TARGET_FILE:sprayplan_tests>
+                 --gtest_filter=SecureDds.*)
+set_tests_properties(security_netns PROPERTIES TIMEOUT 600)
 # The Cyclone DDS client against the Fast DDS service (domain 210), likewise isolated; only where
 # Cyclone is (cyclone/CMakeLists.txt).
 if(SPRAYPLAN_HAVE_CYCLONE)

@@ -61,7 +61,11 @@ bash -n "$comp" || fail "completion does not parse"
 # The completion offers plan's options as the binary lists them.
 words=$(bash -c "source '$comp'; COMP_WORDS=('$root/usr/bin/sprayplan' plan --gun); COMP_CWORD=2; _sprayplan; echo \"\${COMPREPLY[*]}\"")
 [[ $words == *--gun-spacing* ]] || fail "completion of 'plan --gun' gave '$words'"
-for d in README.md deploy-README.md copyright; do
+# The PKI script runs from the package and makes a cell's folders.
+"$root/usr/bin/sprayplan-make-pki" "$scratch/pki" >/dev/null || fail "sprayplan-make-pki failed"
+[[ -f $scratch/pki/worker-1/permissions.p7s ]] || fail "sprayplan-make-pki made no worker-1 folder"
+grep -q 'openssl' "$scratch/depends" || fail "Depends lacks openssl (sprayplan-make-pki)"
+for d in README.md deploy-README.md security.md copyright; do
   [[ -f $root/usr/share/doc/sprayplan/$d ]] || fail "doc $d missing"
 done
 echo "package_test: ok ($units units, $(find "$root" -type f | wc -l) files)"

@@ -502,7 +502,7 @@ TEST_F(DdsTransport, OptionsAndFactoryErrors) {
 
 TEST_F(DdsTransport, DeployProfilesParse) {
   const std::string dir = std::string(SPRAYPLAN_SOURCE_DIR) + "/deploy/profiles/";
-  for (const char* name : {"localhost.xml", "lan.xml", "discovery-server.xml"}) {
+  for (const char* name : {"localhost.xml", "localhost-udp.xml", "lan.xml", "discovery-server.xml"}) {
     const pid_t pid = spawn_helper("DdsHelper.LoadProfile", {"SPRAYPLAN_DDS_HELPER_PROFILE=" + dir + name});
     ASSERT_GT(pid, 0);
     EXPECT_EQ(wait_exit(pid), 0) << name;

@@ -7,7 +7,7 @@ set -euo pipefail
 build=$1
 cd "$(dirname "$0")/.."
 files=(core/src/colour_scale.cpp core/src/image.cpp core/src/subdivision.cpp core/src/surface_render.cpp
-       core/src/report_html.cpp coordinator/progress.cpp)
+       core/src/report_html.cpp coordinator/progress.cpp idl/dds_security.cpp tests/dds_forger.cpp)
 clang-tidy --quiet -p "$build" "${files[@]}" 2>&1 | grep -v "warnings generated" | tee "$build/tidy.log" || true
 if grep -q "warning:\|error:" "$build/tidy.log"; then
   echo "tidy_check: findings above" >&2
