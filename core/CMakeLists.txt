@@ -14,3 +14,7 @@ target_link_libraries(sprayplan_core PRIVATE ${METIS_LIBRARY})
 # thread count: results would then change with it. Our parallelism is explicit.
 target_compile_definitions(sprayplan_core PUBLIC SPRAYPLAN_VERSION="${PROJECT_VERSION}" EIGEN_DONT_PARALLELIZE)
 set_target_properties(sprayplan_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# The pair kernel's loop vectorises only when sqrt need not set errno and a select of an FP
+# value need not keep its operation's exception flags (no program here reads either); IEEE
+# results are unchanged (no reassociation, no contraction).
+set_source_files_properties(src/objective.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

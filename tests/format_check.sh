@@ -12,6 +12,7 @@ files=(
   tests/test_subdivision.cpp tests/test_image.cpp tests/test_colour_scale.cpp tests/test_surface_render.cpp
   tests/test_report_html.cpp tests/test_progress.cpp tests/test_output_contract.cpp
   cyclone/cyclone_client.cpp tests/test_cyclone_client.cpp deploy/examples/cyclone_plant.c
+  bench/bench_kernel.cpp
 )
 clang-format --dry-run -Werror "${files[@]}"
 echo "format_check: ${#files[@]} files formatted"

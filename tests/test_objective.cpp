@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <numeric>
 
+#include <omp.h>
+
 #include "sprayplan/coating.h"
 #include "sprayplan/guns.h"
 #include "sprayplan/objective.h"
@@ -58,12 +60,13 @@ TEST(Objective, TermsMatchTheirDefinitions) {
   obj.hold_means(d, t);
   const Objective::Terms z = obj.evaluate(d, t);
 
-  // Z_e through the independent simulation (exact acos there, the 2e-8 rad one in the
-  // objective: thicknesses agree to 1e-6 of themselves).
+  // Z_e through the independent simulation (the model's tables and exact acos there; in the
+  // objective's float kernel, tables resampled against tan θ and cos θ_imp: the budget of
+  // ObjectiveOptions::single_precision, 1e-5 of the thickness).
   const GunState guns{p.base, p.dir, d, t};
   const Eigen::VectorXd a = simulate_thickness(p.model, p.samples.position, p.samples.normal, guns, p.pairs);
   ASSERT_GT(a.minCoeff(), 0.0);
-  EXPECT_LT(((obj.thickness(d, t) - a).array() / a.array()).abs().maxCoeff(), 1e-6);
+  EXPECT_LT(((obj.thickness(d, t) - a).array() / a.array()).abs().maxCoeff(), 1e-5);
   const double ze = (w.array() * ((S - a).array() / S.mean()).square()).mean();
   EXPECT_NEAR(z.ze, ze, 1e-5 * ze);
 
@@ -104,7 +107,11 @@ void check_gradient(const Mesh& mesh, std::uint64_t seed) {
   Eigen::VectorXd d(n), t(n), S(m), w(m), bg(m);
   for (Index j = 0; j < n; ++j) d[j] = 35 + 27 * rng.uniform(), t[j] = 0.1 + 0.5 * rng.uniform();
   for (Index i = 0; i < m; ++i) S[i] = 0.8 + 0.4 * rng.uniform(), w[i] = 0.5 + rng.uniform(), bg[i] = 0.1 * rng.uniform();
-  Objective obj(p.model, p.samples.position, p.samples.normal, S, p.base, p.dir, p.pairs, ObjectiveOptions{});
+  // The double kernel: the float one's Z steps by its rounding (1e-7 of a pair's f) as d
+  // moves, which differences over 1e-4 mm would read as slope; it is held to the double one below.
+  ObjectiveOptions in_double;
+  in_double.single_precision = false;
+  Objective obj(p.model, p.samples.position, p.samples.normal, S, p.base, p.dir, p.pairs, in_double);
   obj.set_weights(w);
   obj.set_background(bg);
   obj.hold_means(d, t);
@@ -223,6 +230,117 @@ TEST(Objective, AGunWithNoNeighbourFacingItsWayIsNotPulledTowardsZero) {
   alike.neighbour_max_angle_deg = 0;
   EXPECT_FALSE(alike.validate(&why));
   EXPECT_NE(why.find("neighbour_max_angle_deg"), std::string::npos);
+}
+
+// The float kernel against the double one and both against the deposition model, on a plane big
+// enough for many blocks (so that the blocks' sums and the sample order are exercised), with
+// weights, a background and a mask-like spread of targets.
+TEST(Objective, SinglePrecisionKernelStaysWithinItsBudget) {
+  const Problem p = make_problem(test::grid_plane(240, 200, 5), 4, 6, 51);
+  const Index n = static_cast<Index>(p.base.rows()), m = p.samples.size();
+  Random rng(5);
+  Eigen::VectorXd d(n), t(n), S(m), w(m), bg(m);
+  for (Index j = 0; j < n; ++j) d[j] = 33 + 31 * rng.uniform(), t[j] = 0.1 + 0.5 * rng.uniform();
+  for (Index i = 0; i < m; ++i) S[i] = 0.8 + 0.4 * rng.uniform(), w[i] = 0.5 + rng.uniform(), bg[i] = 0.05 * rng.uniform();
+  ObjectiveOptions in_double;
+  in_double.single_precision = false;
+  Objective fo(p.model, p.samples.position, p.samples.normal, S, p.base, p.dir, p.pairs, ObjectiveOptions{});
+  Objective dob(p.model, p.samples.position, p.samples.normal, S, p.base, p.dir, p.pairs, in_double);
+  ASSERT_GT(fo.kernel_blocks(), 10);
+  for (Objective* o : {&fo, &dob}) {
+    o->set_weights(w);
+    o->set_background(bg);
+    o->hold_means(d, t);
+  }
+  // Both kernels against the model itself (exact acos, its own tables): the resampled tables
+  // cost at most 2e-5 of a pair's f near a bend of ζ, much less of a sum of ~100 pairs.
+  const GunState guns{p.base, p.dir, d, t};
+  const Eigen::VectorXd exact = simulate_thickness(p.model, p.samples.position, p.samples.normal, guns, p.pairs);
+  const Eigen::VectorXd af = fo.thickness(d, t), ad = dob.thickness(d, t);
+  auto rel = [](const Eigen::VectorXd& x, const Eigen::VectorXd& ref) { return ((x - ref).array().abs() / ref.array().abs()).maxCoeff(); };
+  EXPECT_LT(rel(ad - bg, exact), 1e-5);
+  EXPECT_LT(rel(af - bg, exact), 1e-5);
+  // The float kernel against the double one: its own rounding only.
+  EXPECT_LT(rel(af, ad), 2e-6);
+  Eigen::VectorXd gdf, gtf, gdd, gtd;
+  std::vector<Index> mkf, mkd;
+  const Objective::Terms zf = fo.evaluate(d, t, &gdf, &gtf, &mkf), zd = dob.evaluate(d, t, &gdd, &gtd, &mkd);
+  EXPECT_NEAR(zf.z, zd.z, 1e-6 * zd.z);
+  // The gradient, held to its largest component (each is a sum of r_i ∂f/∂d with residuals of
+  // either sign). ∂f/∂d is the slope of a table segment: where float and double round a pair to
+  // neighbouring segments of H, it differs by their slopes' step (3e-4 of the slope), which a
+  // few guns show; every other gun carries the float rounding alone.
+  EXPECT_LT((gtf - gtd).cwiseAbs().maxCoeff(), 1e-5 * gtd.cwiseAbs().maxCoeff());
+  EXPECT_LT((gdf - gdd).cwiseAbs().maxCoeff(), 2e-4 * gdd.cwiseAbs().maxCoeff());
+  Index beyond = 0;
+  for (Index j = 0; j < n; ++j) beyond += std::abs(gdf[j] - gdd[j]) > 1e-6 * gdd.cwiseAbs().maxCoeff() ? 1 : 0;
+  EXPECT_LE(beyond, n / 100);
+  // M_k counts pairs with f > 0: only a pair at the cone's rim may land apart.
+  std::int64_t differ = 0, total = 0;
+  for (Index j = 0; j < n; ++j) differ += std::abs(mkf[j] - mkd[j]), total += mkd[j];
+  EXPECT_LT(differ, total / 10000 + 2);
+  Eigen::VectorXd hdf, htf, hdd, htd;
+  fo.curvature_diagonal(d, t, hdf, htf);
+  dob.curvature_diagonal(d, t, hdd, htd);
+  EXPECT_LT(((htf - htd).array() / htd.array()).abs().maxCoeff(), 1e-5);
+  EXPECT_LT(((hdf - hdd).array() / hdd.array()).abs().maxCoeff(), 1e-4);
+
+  // ∂Z/∂t_j without smoothness, by its definition through the model's own f:
+  // (2Q/(M S̄²)) Σ_i w_i (A_i − S_i) f_ij, summed here gun by gun, there block by block.
+  ObjectiveOptions data_only = in_double;
+  data_only.cd = data_only.ct = 0;
+  Objective plain(p.model, p.samples.position, p.samples.normal, S, p.base, p.dir, p.pairs, data_only);
+  plain.set_weights(w);
+  plain.set_background(bg);
+  plain.hold_means(d, t);
+  Eigen::VectorXd pgd, pgt;
+  plain.evaluate(d, t, &pgd, &pgt);
+  const double q = p.model.flow_rate(), smean = S.mean();
+  const Eigen::VectorXd a_exact = exact + bg;
+  Eigen::VectorXd ref(n);
+  for (Index j = 0; j < n; ++j) {
+    double g = 0;
+    const Eigen::Vector3d pos = p.base.row(j) + d[j] * p.dir.row(j), axis = -p.dir.row(j).transpose();
+    for (std::int64_t k = p.pairs.offsets[j]; k < p.pairs.offsets[j + 1]; ++k) {
+      const Index i = p.pairs.samples[k];
+      g += w[i] * (a_exact[i] - S[i]) *
+           p.model.influence(p.samples.position.row(i).data(), p.samples.normal.row(i).data(), pos.data(), axis.data());
+    }
+    ref[j] = g * 2 * q / (m * smean * smean);
+  }
+  ASSERT_GT(ref.cwiseAbs().maxCoeff(), 0);
+  EXPECT_LT((pgt - ref).cwiseAbs().maxCoeff(), 1e-4 * ref.cwiseAbs().maxCoeff());
+}
+
+// Blocks are the unit of work and every sum runs in block order: the same bits for any thread
+// count (the project's rule asks it only per thread count).
+TEST(Objective, SameBitsForAnyThreadCount) {
+  const Problem p = make_problem(test::grid_plane(200, 160, 5), 4, 6, 61);
+  const Index n = static_cast<Index>(p.base.rows());
+  Random rng(6);
+  Eigen::VectorXd d(n), t(n);
+  for (Index j = 0; j < n; ++j) d[j] = 33 + 31 * rng.uniform(), t[j] = 0.1 + 0.5 * rng.uniform();
+  Objective obj(p.model, p.samples.position, p.samples.normal, Eigen::VectorXd::Ones(p.samples.size()), p.base, p.dir,
+                p.pairs, ObjectiveOptions{});
+  ASSERT_GT(obj.kernel_blocks(), 4);
+  obj.hold_means(d, t);
+  const int before = omp_get_max_threads();
+  std::vector<Eigen::VectorXd> gds, gts, hds;
+  std::vector<double> zs;
+  for (int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    Eigen::VectorXd gd, gt, hd, ht;
+    zs.push_back(obj.evaluate(d, t, &gd, &gt).z);
+    obj.curvature_diagonal(d, t, hd, ht);
+    gds.push_back(gd), gts.push_back(gt), hds.push_back(hd);
+  }
+  omp_set_num_threads(before);
+  for (size_t k = 1; k < zs.size(); ++k) {
+    EXPECT_EQ(zs[k], zs[0]);
+    EXPECT_EQ((gds[k] - gds[0]).cwiseAbs().maxCoeff(), 0.0);
+    EXPECT_EQ((gts[k] - gts[0]).cwiseAbs().maxCoeff(), 0.0);
+    EXPECT_EQ((hds[k] - hds[0]).cwiseAbs().maxCoeff(), 0.0);
+  }
 }
 
 }  // namespace

@@ -13,9 +13,9 @@
 // square, so their gradients are exact sparse matrix products; the data term's gradient runs
 // through ∂f/∂d of the deposition model.
 //
-// Evaluation is O(pairs + M + N·k), parallel over guns and then over samples with no atomics:
-// deterministic for any thread count. An Objective keeps scratch buffers: use one object from
-// one thread at a time.
+// Evaluation is O(pairs + M + N·k) in one pass over the pairs (pair kernel below), parallel
+// over fixed blocks of samples with no atomics: the same bits for any thread count. An Objective
+// keeps scratch buffers: use one object from one thread at a time.
 
 #include <cstdint>
 #include <string>
@@ -40,6 +40,15 @@ struct ObjectiveOptions {
   /// while the coating ramps down only within a footprint diameter of the mask.
   double mask_tolerance_mm = 0.01;
   double mask_equivalent_error = 3.0;
+  /// The pair kernel in single precision (geometry, tables, f and ∂f/∂d in float; every sum in
+  /// double): the optimiser's. The budget, against the same kernel in double (false), measured in
+  /// tests/test_objective.cpp: the thickness within 2e-6 of itself, Z within 1e-6, ∂Z/∂t within
+  /// 1e-5 of its largest component, ∂Z/∂d within 1e-6 but for the few guns with a pair on a table
+  /// segment's edge (2e-4: the step between the segments' slopes). Both kernels read tables
+  /// resampled against tan θ and cos θ_imp, within 1e-5 of the deposition model's thickness.
+  /// What is reported (the final simulation, the statistics, samples.csv) never runs through
+  /// this kernel: it is the model's, in double. false: Z smooth enough for finite differences.
+  bool single_precision = true;
 
   bool validate(std::string* error) const;
 };
@@ -99,10 +108,19 @@ class Objective {
   const Eigen::VectorXd& last_thickness() const { return last_a_; }
   /// Influence evaluations f_ij so far (the work measure of the paper's Fig. 3).
   std::int64_t pair_evaluations() const { return pair_evaluations_; }
+  /// Blocks of samples the pair kernel is cut into (see below): the unit of its parallelism.
+  Index kernel_blocks() const { return static_cast<Index>(blocks_.size()); }
 
  private:
-  void compute_influences(const Eigen::VectorXd& d, bool derivative) const;
-  void accumulate_thickness(const Eigen::VectorXd& t, Eigen::VectorXd& a) const;
+  enum class Pass { kThickness, kGradient, kCurvature };
+  // One pass over every pair: A_i (into `a`, background included), and per gun, by `mode`,
+  // Σ_i r_i f_ij and Σ_i r_i ∂f_ij/∂d_j (gradient; r_i from A_i as each sample completes) or
+  // Σ_i w_i f_ij² and Σ_i w_i (∂f_ij/∂d_j)² (curvature), into gun_t_ and gun_d_.
+  void pass(Pass mode, const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& a,
+            std::vector<Index>* m_k) const;
+  template <class Real>
+  void pass_blocks(Pass mode, const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& a, bool count) const;
+  void build_kernel(const ObjectiveOptions& opt);
   double data_term(const Eigen::VectorXd& a) const;
   double smoothness(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd* grad_d,
                     Eigen::VectorXd* grad_t, double* zd, double* zt) const;
@@ -113,22 +131,47 @@ class Objective {
   Eigen::VectorXd importance_;  // 1, or the mask weight of a masked sample
   Eigen::VectorXd effective_;   // weight_ ⊙ importance_: what every sum over samples uses
   PairSet pairs_;
-  PairsBySample by_sample_;
   Neighbourhood nb_;
   std::vector<double> c_d0_;      // Σ_k w_jk (b_k − b_j)·n_j
   std::vector<double> w_dnormal_; // w_jk (n_k·n_j)
   double s_mean_ = 1, d_mean_ = 1, t_mean_ = 1, cd_ = 0, ct_ = 0;
-  // Per pair, with u = s_i − b_j: u·n_j, the squared distance q = |u|² − (u·n_j)² from the
-  // gun's axis, u·m_i and n_j·m_i. Then r = u − d·n_j gives |r|² = q + (d − u·n)²,
-  // r·a = d − u·n and r·m = u·m − d n·m: a few flops per pair on contiguous memory, with no
-  // gather of sample points. Single precision (errors ~1e-7 of each term; q kept apart so that
-  // it keeps its relative precision near the axis) halves the bytes each evaluation streams,
-  // which is what limits two workers sharing a machine's memory.
-  struct PairGeometry {
-    float un, q, um, nm;
+
+  // The pair kernel. The pairs are held by sample, the samples in Morton order of their
+  // positions, cut into blocks of about kBlockPairs pairs: a block is a compact patch that sees
+  // a few hundred guns, which it numbers locally. Its pass gathers their d and t into local
+  // arrays, evaluates its pairs in one branch-free loop that vectorises, completes each sample's
+  // A_i and r_i, and scatters r_i·f into the block's own per-gun sums; a gun's total then adds
+  // its blocks' sums in block order. No atomics, and the same sums in the same order whatever
+  // thread runs which block. Per pair, with u = s_i − b_j: u·n_j, ℓ = |u − (u·n_j) n_j| (the
+  // distance from the gun's axis), w = u·m_i − (n_j·m_i)(u·n_j) and n_j·m_i, so that r = u − d·n_j
+  // gives r·a = d − u·n, tan θ = ℓ/(r·a) and r·m = w − (n·m)(r·a) without touching the points. H is tabulated against
+  // tan θ and c·ζ against c = cos θ_imp (both resampled from the model's tables, which are
+  // linear in θ and θ_imp), so each is read with one linear interpolation and no acos.
+  struct Block {
+    std::int64_t pair_begin, pair_end;  // internal pair order
+    Index sample_begin, sample_end;     // positions in sample_order_
+    std::int64_t gun_begin, gun_end;    // its guns in block_gun_ (and its sums' slots)
   };
-  std::vector<PairGeometry> geometry_;
-  mutable std::vector<double> f_, fp_;
+  template <class Real>
+  struct PairSoa {
+    std::vector<Real> un, ell, w, nm;
+    std::vector<Real> h, g;  // tables: (value, slope per segment) per segment
+  };
+  std::vector<Block> blocks_;
+  std::vector<Index> sample_order_;          // internal → original sample
+  std::vector<std::int64_t> sample_pairs_;   // #M + 1: sample_order_[s]'s pairs in internal order
+  std::vector<std::int32_t> local_gun_;      // per pair: its gun in its block's list
+  std::vector<Index> block_gun_;             // per block slot: the global gun
+  std::vector<std::int64_t> gun_slot_offsets_;  // #N + 1, into gun_slot_
+  std::vector<std::int64_t> gun_slot_;       // a gun's block slots, in block order
+  PairSoa<float> soa_f_;
+  PairSoa<double> soa_d_;
+  bool single_ = true;
+  std::int64_t max_block_pairs_ = 0;
+  double tan_gamma_ = 0, h_scale_ = 0, g_scale_ = 0;  // segments per unit of tan θ and of c
+  mutable std::vector<double> slot_t_, slot_d_;       // per block slot
+  mutable std::vector<std::int32_t> slot_n_;
+  mutable std::vector<double> gun_t_, gun_d_;         // per gun, after the reduction
   mutable Eigen::VectorXd last_a_;
   mutable std::int64_t pair_evaluations_ = 0;
 };

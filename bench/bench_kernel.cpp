@@ -1,0 +1,106 @@
+// The pair kernel alone (issue 11 item 1): the objective with its gradient, the thickness alone
+// and the Gauss–Newton diagonal, on the B-pillar's finest level (about 18,000 samples, 15,000
+// guns) at the solver's pairs, in ns per pair evaluation for each thread count asked. Prints Z
+// and the gradient's norm per thread count as well: they must agree to the last bit.
+//
+//   build/bench/bench_kernel [--threads 1,2] [--seconds S] [--scale F]
+//
+// --seconds: how long each figure is measured (default 2; the figure is the median of 5 such
+// blocks, so that a neighbour's burst on a shared machine moves it less). --scale: the B-pillar's
+// unit scale (3: 9x the area), to see the cost once the working set leaves the caches.
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "sprayplan/guns.h"
+#include "sprayplan/objective.h"
+#include "sprayplan/sampling.h"
+#include "sprayplan/shapes.h"
+#include "sprayplan/visibility.h"
+
+using namespace sprayplan;
+
+namespace {
+double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+// Median over 5 blocks of about `seconds`/5 each of ns per pair for `op`.
+template <class Op>
+double ns_per_pair(Op op, std::int64_t pairs, double seconds) {
+  op();  // warm the caches and the thread pool
+  const double t0 = now();
+  op();
+  const double once = std::max(1e-6, now() - t0);
+  const int reps = std::max(1, static_cast<int>(seconds / 5 / once));
+  std::vector<double> ns;
+  for (int b = 0; b < 5; ++b) {
+    const double s = now();
+    for (int r = 0; r < reps; ++r) op();
+    ns.push_back((now() - s) * 1e9 / (static_cast<double>(reps) * static_cast<double>(pairs)));
+  }
+  std::sort(ns.begin(), ns.end());
+  return ns[2];
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string threads = "1,2";
+  double seconds = 2, scale = 1;
+  for (int i = 1; i + 1 < argc; ++i) {
+    if (!std::strcmp(argv[i], "--threads"))
+      threads = argv[++i];
+    else if (!std::strcmp(argv[i], "--seconds"))
+      seconds = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--scale"))
+      scale = std::atof(argv[++i]);
+  }
+  Mesh mesh = generate_shape(Shape::kBpillar);
+  mesh.vertices *= scale;
+  const MeshTopology topo = build_topology(mesh);
+  const SurfacePoints samples = distribute_points(mesh, topo, TurkOptions{});
+  const GunSurface surface = build_gun_surface(mesh, topo, 16.15);
+  GunLayoutOptions g;
+  g.levels = 1;
+  const GunLevel guns = make_gun_levels(surface, g).back();
+  auto embree = make_embree_backend(mesh);
+  const SampleIndex index(samples.position, samples.normal);
+  const Index n = guns.size();
+  const PairSet pairs = compute_visibility(index, guns.base, guns.direction, Eigen::VectorXd::Constant(n, 48.75),
+                                           VisibilityOptions{}, *embree);
+  const DepositionModel model;
+  Objective obj(model, samples.position, samples.normal, Eigen::VectorXd::Ones(samples.size()), guns.base,
+                guns.direction, pairs, ObjectiveOptions{});
+  // Distances spread over the interval, as during a solve (a constant d would make every gun's
+  // cone alike), times at the best common time.
+  Eigen::VectorXd d(n);
+  for (Index j = 0; j < n; ++j) d[j] = 48.75 + 12 * std::sin(0.7 * static_cast<double>(j));
+  obj.hold_means(d, Eigen::VectorXd::Ones(n));
+  const Eigen::VectorXd t = Eigen::VectorXd::Constant(n, obj.best_common_time(d));
+  obj.hold_means(d, t);
+  std::printf("bench_kernel: bpillar x%g, %lld samples, %lld guns, %lld pairs (%.0f per sample)\n", scale,
+              static_cast<long long>(samples.size()), static_cast<long long>(n), static_cast<long long>(pairs.size()),
+              static_cast<double>(pairs.size()) / static_cast<double>(samples.size()));
+  std::printf("| threads | Z and gradient (ns/pair) | thickness (ns/pair) | GN diagonal (ns/pair) | Z | |grad| |\n");
+  std::printf("|---|---|---|---|---|---|\n");
+  std::stringstream list(threads);
+  for (std::string item; std::getline(list, item, ',');) {
+    const int nt = std::atoi(item.c_str());
+    omp_set_num_threads(nt);
+    Eigen::VectorXd gd, gt, hd, ht;
+    const std::int64_t p = pairs.size();
+    const double grad = ns_per_pair([&] { obj.evaluate(d, t, &gd, &gt); }, p, seconds);
+    const double thick = ns_per_pair([&] { (void)obj.thickness(d, t); }, p, seconds);
+    const double diag = ns_per_pair([&] { obj.curvature_diagonal(d, t, hd, ht); }, p, seconds);
+    const Objective::Terms z = obj.evaluate(d, t, &gd, &gt);
+    std::printf("| %d | %.2f | %.2f | %.2f | %.17g | %.17g |\n", nt, grad, thick, diag, z.z,
+                std::sqrt(gd.squaredNorm() + gt.squaredNorm()));
+    std::fflush(stdout);
+  }
+  return 0;
+}
