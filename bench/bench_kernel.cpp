@@ -1,7 +1,9 @@
 // The pair kernel alone (issue 11 item 1): the objective with its gradient, the thickness alone
 // and the Gauss–Newton diagonal, on the B-pillar's finest level (about 18,000 samples, 15,000
 // guns) at the solver's pairs, in ns per pair evaluation for each thread count asked. Prints Z
-// and the gradient's norm per thread count as well: they must agree to the last bit.
+// and the gradient's norm per thread count as well: they must agree to the last bit. "cores used":
+// the process's CPU time over wall time while measuring Z and gradient (a busy neighbour, or
+// OpenMP threads spinning while they wait, shows there).
 //
 //   build/bench/bench_kernel [--threads 1,2] [--seconds S] [--scale F]
 //
@@ -15,6 +17,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -30,22 +33,34 @@ using namespace sprayplan;
 namespace {
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
+double cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+struct Figure {
+  double ns = 0;     // wall time per pair, the median of 5 blocks
+  double cores = 0;  // process CPU time over wall time in that block: the cores it got (or spun)
+};
+
 // Median over 5 blocks of about `seconds`/5 each of ns per pair for `op`.
 template <class Op>
-double ns_per_pair(Op op, std::int64_t pairs, double seconds) {
+Figure ns_per_pair(Op op, std::int64_t pairs, double seconds) {
   op();  // warm the caches and the thread pool
   const double t0 = now();
   op();
   const double once = std::max(1e-6, now() - t0);
   const int reps = std::max(1, static_cast<int>(seconds / 5 / once));
-  std::vector<double> ns;
+  std::vector<Figure> f;
   for (int b = 0; b < 5; ++b) {
-    const double s = now();
+    const double s = now(), c = cpu_seconds();
     for (int r = 0; r < reps; ++r) op();
-    ns.push_back((now() - s) * 1e9 / (static_cast<double>(reps) * static_cast<double>(pairs)));
+    const double wall = now() - s;
+    f.push_back({wall * 1e9 / (static_cast<double>(reps) * static_cast<double>(pairs)), (cpu_seconds() - c) / wall});
   }
-  std::sort(ns.begin(), ns.end());
-  return ns[2];
+  std::sort(f.begin(), f.end(), [](const Figure& a, const Figure& b) { return a.ns < b.ns; });
+  return f[2];
 }
 }  // namespace
 
@@ -86,19 +101,21 @@ int main(int argc, char** argv) {
   std::printf("bench_kernel: bpillar x%g, %lld samples, %lld guns, %lld pairs (%.0f per sample)\n", scale,
               static_cast<long long>(samples.size()), static_cast<long long>(n), static_cast<long long>(pairs.size()),
               static_cast<double>(pairs.size()) / static_cast<double>(samples.size()));
-  std::printf("| threads | Z and gradient (ns/pair) | thickness (ns/pair) | GN diagonal (ns/pair) | Z | |grad| |\n");
-  std::printf("|---|---|---|---|---|---|\n");
+  std::printf(
+      "| threads | Z and gradient (ns/pair) | thickness (ns/pair) | GN diagonal (ns/pair) | cores used | Z | |grad| "
+      "|\n");
+  std::printf("|---|---|---|---|---|---|---|\n");
   std::stringstream list(threads);
   for (std::string item; std::getline(list, item, ',');) {
     const int nt = std::atoi(item.c_str());
     omp_set_num_threads(nt);
     Eigen::VectorXd gd, gt, hd, ht;
     const std::int64_t p = pairs.size();
-    const double grad = ns_per_pair([&] { obj.evaluate(d, t, &gd, &gt); }, p, seconds);
-    const double thick = ns_per_pair([&] { (void)obj.thickness(d, t); }, p, seconds);
-    const double diag = ns_per_pair([&] { obj.curvature_diagonal(d, t, hd, ht); }, p, seconds);
+    const Figure grad = ns_per_pair([&] { obj.evaluate(d, t, &gd, &gt); }, p, seconds);
+    const Figure thick = ns_per_pair([&] { (void)obj.thickness(d, t); }, p, seconds);
+    const Figure diag = ns_per_pair([&] { obj.curvature_diagonal(d, t, hd, ht); }, p, seconds);
     const Objective::Terms z = obj.evaluate(d, t, &gd, &gt);
-    std::printf("| %d | %.2f | %.2f | %.2f | %.17g | %.17g |\n", nt, grad, thick, diag, z.z,
+    std::printf("| %d | %.2f | %.2f | %.2f | %.2f | %.17g | %.17g |\n", nt, grad.ns, thick.ns, diag.ns, grad.cores, z.z,
                 std::sqrt(gd.squaredNorm() + gt.squaredNorm()));
     std::fflush(stdout);
   }

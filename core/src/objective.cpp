@@ -367,7 +367,8 @@ void Objective::build_kernel(const ObjectiveOptions& opt) {
 
 template <class Real>
 void Objective::pass_blocks(Pass mode, const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& a,
-                            bool count) const {
+                            Index* m_k) const {
+  const bool count = m_k != nullptr;
   const PairSoa<Real>& soa = [&]() -> const PairSoa<Real>& {
     if constexpr (std::is_same_v<Real, float>) return soa_f_;
     else return soa_d_;
@@ -439,6 +440,23 @@ void Objective::pass_blocks(Pass mode, const Eigen::VectorXd& d, const Eigen::Ve
         }
       }
     }
+    // Each gun's total from its blocks' slots, in block order (after the loop's barrier).
+    if (deriv) {
+      const Index n = num_guns();
+#pragma omp for schedule(static)
+      for (Index j = 0; j < n; ++j) {
+        double tsum = 0, dsum = 0;
+        Index c = 0;
+        for (std::int64_t e = gun_slot_offsets_[j]; e < gun_slot_offsets_[j + 1]; ++e) {
+          tsum += slot_t_[gun_slot_[e]];
+          dsum += slot_d_[gun_slot_[e]];
+          if (count) c += slot_n_[gun_slot_[e]];
+        }
+        gun_t_[j] = tsum;
+        gun_d_[j] = dsum;
+        if (count) m_k[j] = c;
+      }
+    }
   }
 }
 
@@ -446,25 +464,10 @@ void Objective::pass(Pass mode, const Eigen::VectorXd& d, const Eigen::VectorXd&
                      std::vector<Index>* m_k) const {
   a.resize(num_samples());
   const bool count = m_k && mode == Pass::kGradient;
-  if (single_) pass_blocks<float>(mode, d, t, a, count);
-  else pass_blocks<double>(mode, d, t, a, count);
+  if (count) m_k->assign(static_cast<size_t>(num_guns()), 0);
+  if (single_) pass_blocks<float>(mode, d, t, a, count ? m_k->data() : nullptr);
+  else pass_blocks<double>(mode, d, t, a, count ? m_k->data() : nullptr);
   pair_evaluations_ += pairs_.size();
-  if (mode == Pass::kThickness) return;
-  const Index n = num_guns();
-  if (count) m_k->assign(static_cast<size_t>(n), 0);
-#pragma omp parallel for schedule(static)
-  for (Index j = 0; j < n; ++j) {
-    double st = 0, sd = 0;
-    Index c = 0;
-    for (std::int64_t e = gun_slot_offsets_[j]; e < gun_slot_offsets_[j + 1]; ++e) {
-      st += slot_t_[gun_slot_[e]];
-      sd += slot_d_[gun_slot_[e]];
-      if (count) c += slot_n_[gun_slot_[e]];
-    }
-    gun_t_[j] = st;
-    gun_d_[j] = sd;
-    if (count) (*m_k)[j] = c;
-  }
 }
 
 Objective::Terms Objective::evaluate(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd* gd,

@@ -119,7 +119,7 @@ class Objective {
   void pass(Pass mode, const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& a,
             std::vector<Index>* m_k) const;
   template <class Real>
-  void pass_blocks(Pass mode, const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& a, bool count) const;
+  void pass_blocks(Pass mode, const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& a, Index* m_k) const;
   void build_kernel(const ObjectiveOptions& opt);
   double data_term(const Eigen::VectorXd& a) const;
   double smoothness(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd* grad_d,
