@@ -17,8 +17,14 @@ kernel=$(pwd)/build/bench/bench_kernel
 
 busy=""
 busy_start() { (while :; do :; done) & busy=$!; }
-busy_stop() { [[ -n "$busy" ]] && kill "$busy" && wait "$busy" 2>/dev/null; busy=""; }
-trap 'busy_stop || true' EXIT
+busy_stop() {
+  if [[ -n "$busy" ]]; then
+    kill "$busy"
+    wait "$busy" 2>/dev/null || true  # 143: it ended by our SIGTERM
+  fi
+  busy=""
+}
+trap busy_stop EXIT
 load() { awk '{ printf "load %s %s %s", $1, $2, $3 }' /proc/loadavg; }
 timed() { local t0=$EPOCHREALTIME; "$@" >/dev/null; awk -v a="$t0" -v b="$EPOCHREALTIME" 'BEGIN { printf "%.2f", b - a }'; }
 
