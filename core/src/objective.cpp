@@ -443,7 +443,8 @@ void Objective::pass_blocks(Pass mode, const Eigen::VectorXd& d, const Eigen::Ve
     // Each gun's total from its blocks' slots, in block order (after the loop's barrier).
     if (deriv) {
       const Index n = num_guns();
-#pragma omp for schedule(static)
+      // Dynamic: beside a busy neighbour a thread that lost its core takes fewer guns.
+#pragma omp for schedule(dynamic, 1024)
       for (Index j = 0; j < n; ++j) {
         double tsum = 0, dsum = 0;
         Index c = 0;
