@@ -13,6 +13,7 @@ files=(
   tests/test_report_html.cpp tests/test_progress.cpp tests/test_output_contract.cpp
   cyclone/cyclone_client.cpp tests/test_cyclone_client.cpp deploy/examples/cyclone_plant.c
   idl/dds_security.h idl/dds_security.cpp tests/test_security.cpp tests/dds_forger.cpp
+  bench/bench_kernel.cpp bench/bench_dds_handshake.cpp
 )
 clang-format --dry-run -Werror "${files[@]}"
 echo "format_check: ${#files[@]} files formatted"
