@@ -4,10 +4,11 @@
 // loading and checking each folder, the PKI-DH handshake of every pair of participants that
 // discover each other (the workers see each other too: (N+1)·N/2 of them) and the key exchange.
 //
-//   bench_dds_handshake PKI [REPEATS]    PKI: a make-pki.sh folder with worker-1 .. worker-8
-//                                        (bench/bench_security.sh makes one and runs this)
-// Domains 168-179 (one per measurement; at most 3 repeats), the built-in localhost-only profile.
-// A third argument N measures N workers only.
+//   bench_dds_handshake PKI WORKERS plain|secure DOMAIN    prints the seconds
+// PKI: a make-pki.sh folder with worker-1 .. worker-8; bench/bench_security.sh makes one and runs
+// this once per measurement, each in a process of its own: participants created one after the
+// other in one process take rising participant ids, and past the localhost profile's 32 (its
+// unicast discovery range) they no longer find each other.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -44,9 +45,10 @@ double discover(int workers, const std::string& pki, int domain) {
     const auto seen = coordinator->workers();
     if (std::count_if(seen.begin(), seen.end(), [](const WorkerInfo& i) { return i.alive; }) >= workers) break;
     if (Clock::now() - t0 > std::chrono::seconds(20)) {
-      std::fprintf(stderr, "bench_dds_handshake: %d of %d workers after 20 s\n",
-                   static_cast<int>(std::count_if(seen.begin(), seen.end(), [](const WorkerInfo& i) { return i.alive; })),
-                   workers);
+      std::fprintf(
+          stderr, "bench_dds_handshake: %d of %d workers after 20 s\n",
+          static_cast<int>(std::count_if(seen.begin(), seen.end(), [](const WorkerInfo& i) { return i.alive; })),
+          workers);
       return -1;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
@@ -57,29 +59,13 @@ double discover(int workers, const std::string& pki, int domain) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::fprintf(stderr, "usage: bench_dds_handshake PKI [REPEATS]\n");
+  if (argc != 5 || (std::string(argv[3]) != "plain" && std::string(argv[3]) != "secure")) {
+    std::fprintf(stderr, "usage: bench_dds_handshake PKI WORKERS plain|secure DOMAIN\n");
     return 2;
   }
-  const std::string pki = argv[1];
-  const int repeats = argc > 2 ? std::clamp(std::atoi(argv[2]), 1, 3) : 3;
-  std::printf("| workers | plain: all discovered (s) | secure (s) | secure - plain (s) |\n|---|---|---|---|\n");
-  int domain = 168;
-  std::vector<int> sizes{2, 8};
-  if (argc > 3) sizes = {std::atoi(argv[3])};
-  for (int n : sizes) {
-    std::vector<double> plain, secure;
-    for (int r = 0; r < repeats; ++r) {
-      // A fresh domain each time: participants of an earlier measurement in this process linger
-      // in the others' discovery for a while and slowed a later one on the same domain.
-      plain.push_back(discover(n, "", domain++));
-      secure.push_back(discover(n, pki, domain++));
-    }
-    std::sort(plain.begin(), plain.end());
-    std::sort(secure.begin(), secure.end());
-    const double p = plain[plain.size() / 2], s = secure[secure.size() / 2];
-    std::printf("| %d | %.3f | %.3f | %.3f |\n", n, p, s, s - p);
-  }
-  std::printf("(median of %d; one process, one participant per worker and one for the coordinator)\n", repeats);
-  return 0;
+  const int workers = std::clamp(std::atoi(argv[2]), 1, 8);
+  const double t =
+      discover(workers, std::string(argv[3]) == "secure" ? std::string(argv[1]) : std::string(), std::atoi(argv[4]));
+  std::printf("%.4f\n", t);
+  return t < 0 ? 1 : 0;
 }

@@ -68,5 +68,22 @@ print(f"| B-pillar, median of {repeats} | {p:.2f} | {s:.2f} | {s / p:.3f} | {med
 PY
 echo
 # The handshakes: a job's own waiting for workers hides them (the workers are up long before the
-# coordinator's set-up ends), so they are timed from the participants' creation on.
-build/bench/bench_dds_handshake "$out/pki" "$(( repeats < 3 ? repeats : 3 ))" 2>/dev/null | grep '^[|(]'
+# coordinator's set-up ends), so they are timed from the participants' creation on, one
+# measurement per process (bench_dds_handshake), domains 168-179.
+hs=build/bench/bench_dds_handshake
+echo "| workers | plain: all discovered (s) | secure (s) | secure − plain (s) |"
+echo "|---|---|---|---|"
+domain=168
+for n in 2 8; do
+  plain=() secure=()
+  for ((r = 1; r <= repeats && r <= 3; ++r)); do
+    plain+=("$("$hs" "$out/pki" "$n" plain $((domain++)) 2>/dev/null || echo nan)")
+    secure+=("$("$hs" "$out/pki" "$n" secure $((domain++)) 2>/dev/null || echo nan)")
+  done
+  /usr/bin/python3 -c 'import statistics, sys
+n, k = sys.argv[1], int(sys.argv[2])
+p, s = [float(x) for x in sys.argv[3:3 + k]], [float(x) for x in sys.argv[3 + k:]]
+mp, ms = statistics.median(p), statistics.median(s)
+print(f"| {n} | {mp:.3f} | {ms:.3f} | {ms - mp:.3f} |")' "$n" "${#plain[@]}" "${plain[@]}" "${secure[@]}"
+done
+echo "(median of up to 3; the coordinator and each worker a participant of one process)"
