@@ -6,9 +6,11 @@
 //
 //   bench_dds_handshake PKI WORKERS plain|secure DOMAIN    prints the seconds
 // PKI: a make-pki.sh folder with worker-1 .. worker-8; bench/bench_security.sh makes one and runs
-// this once per measurement, each in a process of its own: participants created one after the
-// other in one process take rising participant ids, and past the localhost profile's 32 (its
-// unicast discovery range) they no longer find each other.
+// this once per measurement, each in a process of its own. In one process, after a few rounds of
+// participants made and deleted, the 8 workers of a later round were found by nobody within 20 s
+// (plain and secure alike); most likely their participant ids had passed the localhost
+// profile's unicast discovery range (32), since each new participant of a process takes the
+// next id. Not seen with a process per round.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
