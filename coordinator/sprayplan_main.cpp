@@ -1,9 +1,11 @@
 // `sprayplan`: the command-line front door (SPEC §7).
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include "calibrate_command.h"
 #include "dds_commands.h"
@@ -101,8 +103,10 @@ int run(int argc, char** argv) {
     } else {
       egl = "unavailable (" + why + ")";
     }
+    const char* wait = std::getenv("OMP_WAIT_POLICY");
     return std::string("sprayplan ") + SPRAYPLAN_VERSION + "\nvisibility: embree (" + embree_description() +
-           "), egl (" + egl + ")";
+           "), egl (" + egl + ")\nOpenMP threads wait: " + (wait ? wait : "libgomp's default") +
+           " (OMP_WAIT_POLICY; passive unless set)";
   });
 
   std::string workpiece, out_dir, guns_csv, shape, out_file, config;
@@ -268,7 +272,25 @@ int run(int argc, char** argv) {
 }  // namespace
 }  // namespace sprayplan::cli
 
+namespace {
+
+// libgomp's default waiting spins a thread for milliseconds after every parallel region. On a
+// cell PC that runs other software that spin takes the core a neighbour needs, and the thread
+// that lost its core holds up the next barrier: beside one busy process the B-pillar took 65 s
+// with 2 threads against 56 s with 1, and 31 s against 29 s with passive waiting; on an idle
+// machine the two policies are alike (docs/pair-kernel.md). libgomp reads OMP_WAIT_POLICY once,
+// when it loads, so the variable is set and the binary started again, once; a policy the user
+// set is kept, and a failed exec leaves the default.
+void prefer_passive_waiting(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr) return;
+  if (::setenv("OMP_WAIT_POLICY", "passive", 1) != 0) return;
+  ::execv("/proc/self/exe", argv);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  prefer_passive_waiting(argv);
   try {
     return sprayplan::cli::run(argc, argv);
   } catch (const sprayplan::Error& e) {

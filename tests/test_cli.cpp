@@ -133,6 +133,11 @@ TEST_F(Cli, VersionAndGenerate) {
   const test::CliRun v = run_cli("--version", dir_);
   EXPECT_EQ(v.status, 0);
   EXPECT_NE(v.out.find("sprayplan"), std::string::npos);
+  // Passive OpenMP waiting unless the user chose (the binary starts itself again to get it).
+  const test::CliRun unset = run_cli("--version", dir_, "unset OMP_WAIT_POLICY;");
+  EXPECT_NE(unset.out.find("OpenMP threads wait: passive"), std::string::npos) << unset.out;
+  const test::CliRun chosen = run_cli("--version", dir_, "OMP_WAIT_POLICY=active");
+  EXPECT_NE(chosen.out.find("OpenMP threads wait: active"), std::string::npos) << chosen.out;
   for (const char* shape : {"cylinder", "sphere", "saddle", "interior-cylinder", "interior-sphere", "hill"}) {
     const test::CliRun g = run_cli(std::string("generate ") + shape + " --edge-length 10 -o " + dir_ + "/" + shape + ".ply", dir_);
     EXPECT_EQ(g.status, 0) << shape << g.err;
