@@ -1,7 +1,7 @@
 // The Fast DDS transport (idl/dds_transport.h): a coordinator transport and a worker transport,
 // in one process or in child processes, on private domain ids 180 + n (never 0), with the
 // built-in localhost profile. Intraprocess delivery is switched off so that samples really go
-// through the profile's transports (shared memory between participants of one host).
+// through the profile's transport (UDPv4 on 127.0.0.1).
 //
 // CTest runs these in a loopback-only network namespace where `ip netns` is permitted
 // (tests/run_in_netns.sh), so nothing can leave the machine; elsewhere directly.
@@ -387,11 +387,14 @@ TEST(DdsHelper, WorkerProcess) {
   ::signal(SIGTERM, [](int) { g_helper_stop = true; });
   auto w = make_dds_worker_transport(o, id);
   if (const char* ready = env("SPRAYPLAN_DDS_HELPER_READY")) std::ofstream(ready) << getpid();
+  // SPRAYPLAN_DDS_HELPER_PERIOD_MS=0: back to back, so its readers' transport is always busy.
+  const char* period = env("SPRAYPLAN_DDS_HELPER_PERIOD_MS");
+  const auto pause = std::chrono::milliseconds(period ? std::atoi(period) : 250);
   const pid_t parent = getppid();
   const auto t0 = Clock::now();
   while (!g_helper_stop && since(t0) < 30 && getppid() == parent) {
     w->publish_status(make_status(id));
-    std::this_thread::sleep_for(250ms);
+    std::this_thread::sleep_for(pause);
   }
 }
 
@@ -409,6 +412,32 @@ TEST(DdsHelper, CoordinatorProcess) {
   c->publish_task(make_task("orphan", 0, 100));
   const pid_t parent = getppid();
   const auto t0 = Clock::now();
+  while (since(t0) < 30 && getppid() == parent) std::this_thread::sleep_for(100ms);
+}
+
+// The child that watches for one worker as a restarted coordinator would: exit 0 once that worker
+// is alive in its workers() (within 10 s), 1 if not. With a ready file it writes the file once it
+// has seen the worker and stays until SIGKILL, its parent going or 30 s.
+TEST(DdsHelper, CoordinatorSeesWorker) {
+  if (!env("SPRAYPLAN_DDS_HELPER_WATCH_DOMAIN")) GTEST_SKIP() << "child process entry point";
+  eprosima::fastrtps::LibrarySettingsAttributes s;
+  s.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(s);
+  DdsOptions o;
+  o.domain_id = std::atoi(env("SPRAYPLAN_DDS_HELPER_WATCH_DOMAIN"));
+  const std::string id = env("SPRAYPLAN_DDS_HELPER_WATCH_WORKER");
+  auto c = make_dds_coordinator_transport(o);
+  const auto t0 = Clock::now();
+  bool seen = false;
+  while (!seen && since(t0) < 10) {
+    for (const WorkerInfo& w : c->workers()) seen |= w.alive && w.status.worker_id == id;
+    if (!seen) std::this_thread::sleep_for(20ms);
+  }
+  ASSERT_TRUE(seen) << "worker " << id << " not seen within 10 s";
+  const char* ready = env("SPRAYPLAN_DDS_HELPER_READY");
+  if (!ready) return;
+  std::ofstream(ready) << getpid();
+  const pid_t parent = getppid();
   while (since(t0) < 30 && getppid() == parent) std::this_thread::sleep_for(100ms);
 }
 
@@ -851,6 +880,46 @@ TEST_F(DdsTransport, AKilledCoordinatorsJobDataIsDroppedByTheWorkers) {
   std::printf("killed coordinator: its job's data dropped by the worker after %.3f s (its participant lease 3 s)\n", since(t0));
   EXPECT_FALSE(worker->job_ended("orphan"));  // not ended: a coordinator that comes back may resume it
   if (std::filesystem::exists("/usr/bin/fastdds")) (void)std::system("fastdds shm clean >/dev/null 2>&1");
+}
+
+// The flake of Service.KilledMidJobAndRestarted... (one run in five, under load), made certain:
+// a coordinator is SIGKILLed while a worker writes to it back to back (its transport is busy at
+// the kill), restarted 3 s later (sprayplan-serve@.service's RestartSec) after `fastdds shm
+// clean`, and must hear the worker that outlived it. Over Fast DDS 2.9's shared memory it never
+// did (4 runs of 4): the worker's transport keeps the killed process's port open by number, the
+// restart recreates the port (same participant id, same number) as a new segment, and the worker
+// goes on writing into the old, unlinked one (deploy/profiles/localhost.xml says more).
+TEST_F(DdsTransport, ACoordinatorRestartedAfterAKillHearsTheWorkerThatOutlivedIt) {
+  const std::string domain = std::to_string(options(9).domain_id);
+  const std::string ready = std::string(SPRAYPLAN_TEST_TMP_DIR) + "/dds-restart-ready-" + std::to_string(getpid());
+  std::filesystem::create_directories(SPRAYPLAN_TEST_TMP_DIR);
+  std::filesystem::remove(ready);
+  const pid_t worker = spawn_helper("DdsHelper.WorkerProcess",
+                                    {"SPRAYPLAN_DDS_HELPER_DOMAIN=" + domain, "SPRAYPLAN_DDS_HELPER_WORKER_ID=outliver",
+                                     "SPRAYPLAN_DDS_HELPER_PERIOD_MS=0"});
+  ASSERT_GT(worker, 0);
+  const pid_t first = spawn_helper("DdsHelper.CoordinatorSeesWorker",
+                                   {"SPRAYPLAN_DDS_HELPER_WATCH_DOMAIN=" + domain,
+                                    "SPRAYPLAN_DDS_HELPER_WATCH_WORKER=outliver", "SPRAYPLAN_DDS_HELPER_READY=" + ready});
+  ASSERT_GT(first, 0);
+  const bool heard = eventually([&] { return std::filesystem::exists(ready); }, 15);
+  ::kill(first, SIGKILL);
+  wait_exit(first);
+  std::filesystem::remove(ready);
+  std::this_thread::sleep_for(3s);
+  if (std::filesystem::exists("/usr/bin/fastdds")) (void)std::system("fastdds shm clean >/dev/null 2>&1");
+  const auto t0 = Clock::now();
+  const pid_t second = spawn_helper("DdsHelper.CoordinatorSeesWorker", {"SPRAYPLAN_DDS_HELPER_WATCH_DOMAIN=" + domain,
+                                                                        "SPRAYPLAN_DDS_HELPER_WATCH_WORKER=outliver"});
+  ASSERT_GT(second, 0);
+  const int rc = wait_exit(second);
+  const double seen_s = since(t0);
+  ::kill(worker, SIGTERM);
+  wait_exit(worker);
+  ASSERT_TRUE(heard) << "the first coordinator never saw the worker";
+  ASSERT_EQ(rc, 0) << "the restarted coordinator did not hear the worker within 10 s";
+  std::printf("restarted coordinator: the worker that outlived its predecessor seen after %.3f s (start-up included)\n",
+              seen_s);
 }
 
 // A plant's XML overrides a plant-facing topic's QoS by profile name (deploy/README.md).

@@ -45,8 +45,9 @@ class Service : public ::testing::Test {
     return *procs_.back();
   }
   Process& worker(int domain, const std::string& id) {
+    // At info level: its log says which patches it took and solved, for a failure's message.
     procs_.push_back(start({"worker", "--domain", std::to_string(domain), "--id", id, "--threads", "1", "--idle-exit",
-                            "120", "-q"},
+                            "120", "--log-level", "info"},
                            dir_ + "/" + id + ".log"));
     return *procs_.back();
   }
@@ -155,10 +156,14 @@ TEST_F(Service, KilledMidJobAndRestartedItReusesTheFinishedPatchesAndGivesTheSam
   for (const auto& e : fs::directory_iterator(patches)) kept += e.path().extension() == ".cdr";
   ASSERT_LT(kept, 4) << "the job finished before the kill";
   // The restart on the same directory resumes the job; the waiting client gets its result.
-  // As the systemd unit does before a start: the killed process's shared-memory files go.
+  // As the systemd unit does before a start: a profile's shared-memory files of the killed
+  // process go (the built-in profile has none). The worker outlived the service and must be
+  // heard by the new one: over shared memory it was not when the service's transport was busy
+  // at the kill (about one run in five under load; DdsTransport.ACoordinatorRestartedAfterAKill...
+  // makes that certain).
   if (fs::exists("/usr/bin/fastdds")) (void)std::system("fastdds shm clean >/dev/null 2>&1");
   serve(d, {}, "serve-2");
-  ASSERT_EQ(c->wait(120), 0) << log("submit-resume") << log("serve-2");
+  ASSERT_EQ(c->wait(120), 0) << log("submit-resume") << log("serve-2") << log("w1");
   const nlohmann::json r = report("resume");
   EXPECT_GE(r["distribution"]["patches_reused"].get<int>(), 1);
   EXPECT_GE(r["distribution"]["patches_reused"].get<int>(), kept);

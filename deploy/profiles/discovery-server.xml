@@ -11,16 +11,12 @@
   is n in hex). Put the server's address and port below (install as
   /etc/sprayplan/discovery-server.xml). Firewalls: UDP 11811 to the server, and the DDS ports of
   the domain between the PCs (deploy/README.md).
+  UDPv4 only, also between the processes of one PC: no shared memory, as in lan.xml.
   The lease (2 s, announced every 0.5 s) is set again in code from the lease option.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
-      <transport_descriptor>
-        <transport_id>sprayplan_shm</transport_id>
-        <type>SHM</type>
-        <segment_size>8388608</segment_size>
-      </transport_descriptor>
       <transport_descriptor>
         <transport_id>sprayplan_udp</transport_id>
         <type>UDPv4</type>
@@ -33,7 +29,6 @@
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>sprayplan_shm</transport_id>
           <transport_id>sprayplan_udp</transport_id>
         </userTransports>
         <builtin>

@@ -4,8 +4,10 @@
   cell PCs (install as /etc/sprayplan/lan.xml; `sprayplan worker/coordinator` with the profile
   option). Written for plants, not exercised by the tests (they never leave 127.0.0.1).
 
-  - Shared memory between processes of one PC, UDPv4 between PCs. The built-in transports are
-    off so that only these two exist (and their sizes apply).
+  - UDPv4 only, between PCs and between the processes of one PC. The built-in transports are
+    off so that only this one exists (and its sizes apply). No shared memory: with Fast DDS 2.9
+    a process restarted after a crash or kill -9 (systemd's Restart=on-failure) is never heard
+    by the processes of its PC that outlived it (localhost.xml says why); over UDP it is.
   - Discovery: Fast DDS's simple discovery, multicast to 239.255.0.1 (TTL 1: it stays in the
     cell's subnet) plus unicast. Where the cell network blocks multicast, list the cell PCs as
     initial peers (block below) or use discovery-server.xml.
@@ -20,11 +22,6 @@
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
-      <transport_descriptor>
-        <transport_id>sprayplan_shm</transport_id>
-        <type>SHM</type>
-        <segment_size>8388608</segment_size>
-      </transport_descriptor>
       <transport_descriptor>
         <transport_id>sprayplan_udp</transport_id>
         <type>UDPv4</type>
@@ -43,7 +40,6 @@
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>sprayplan_shm</transport_id>
           <transport_id>sprayplan_udp</transport_id>
         </userTransports>
         <builtin>

@@ -6,11 +6,23 @@
 
   Nothing leaves the host, multicast included:
   - the built-in transports are off (with them, discovery multicasts to 239.255.0.1 on the
-    network interface); only shared memory and a UDPv4 transport restricted to 127.0.0.1 remain;
+    network interface, and shared memory is on); only a UDPv4 transport restricted to 127.0.0.1
+    remains;
   - discovery is unicast: metatraffic on 127.0.0.1 only, initial peers 127.0.0.1 (no multicast
     locator is created when a unicast metatraffic list is given);
-  - user data uses the transports' default unicast locators: shared memory, and UDP on the
-    whitelisted 127.0.0.1; between participants of one host Fast DDS picks shared memory.
+  - user data uses the transport's default unicast locators: UDP on the whitelisted 127.0.0.1.
+
+  No shared memory: with Fast DDS 2.9's SHM transport, a process that outlives a SIGKILLed peer
+  keeps writing to the peer's shared-memory port by its number, and when the peer is restarted
+  (the same participant id, so the same port number) it recreates that port as a new segment:
+  the survivor goes on writing into the old, unlinked one and is never heard again. It happens
+  whenever the killed process's port listener was busy at the kill (its watchdog then never
+  marks the port broken); `fastdds shm clean` cannot help, it is what unlinks the port. A
+  service restarted after kill -9 then never saw its live workers (the Service test, about one
+  run in five under load; DdsTransport.ACoordinatorRestartedAfterAKill... every time), and a
+  worker restarted after a kill could never get a task. The kernel delivers a UDP datagram to
+  whoever has the port now, and on loopback UDP with 4 MB socket buffers is as fast as shared
+  memory for these samples (bench_dds_transport, deploy/README.md).
 
   maxInitialPeersRange: with unicast discovery a participant announces itself to the ports of
   participant ids 0 .. range-1 on 127.0.0.1; the default (4) reaches only 4 participants of a
@@ -22,11 +34,6 @@
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
-      <transport_descriptor>
-        <transport_id>sprayplan_shm</transport_id>
-        <type>SHM</type>
-        <segment_size>8388608</segment_size>
-      </transport_descriptor>
       <transport_descriptor>
         <transport_id>sprayplan_udp_loopback</transport_id>
         <type>UDPv4</type>
@@ -43,7 +50,6 @@
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>sprayplan_shm</transport_id>
           <transport_id>sprayplan_udp_loopback</transport_id>
         </userTransports>
         <builtin>
