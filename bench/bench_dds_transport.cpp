@@ -1,7 +1,7 @@
 // bench_dds_transport: what the Fast DDS transport costs on this machine.
 //   - big tasks and results: a coordinator transport and a worker transport in one process (two
 //     participants, intraprocess delivery off, so samples go through the profile's transports:
-//     shared memory between participants of one host). Per size: publish_task (conversion,
+//     UDPv4 on 127.0.0.1 with the built-in profile, shared memory with a profile that has it). Per size: publish_task (conversion,
 //     serialisation, send), the time until the worker holds the task (transfer, deserialisation,
 //     conversion, validation), and a result of the same size back.
 //   - liveliness: a worker in a child process is SIGKILLed; the time until the coordinator's

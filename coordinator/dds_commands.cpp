@@ -25,8 +25,8 @@ extern "C" void stop_worker(int) {
 void add_dds_options(CLI::App& app, int& domain, std::string& profile, double& lease) {
   app.add_option("--domain", domain, "DDS domain id (0-232); every cell and every test its own")->required();
   app.add_option("--profile", profile,
-                 "Fast DDS XML profile file (default: the built-in localhost-only profile: shared memory and "
-                 "UDPv4 on 127.0.0.1)");
+                 "Fast DDS XML profile file (default: the built-in localhost-only profile: UDPv4 on "
+                 "127.0.0.1)");
   app.add_option("--lease", lease, "liveliness lease (s): a worker that dies is noticed after about this long")
       ->capture_default_str();
 }

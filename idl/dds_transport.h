@@ -39,8 +39,8 @@
 // - Samples that fail CDR deserialisation are dropped by Fast DDS itself and not counted.
 //
 // Profiles: without a profile file the participant uses deploy/profiles/localhost.xml, compiled
-// into the binary at build time and loaded with load_XML_profiles_string() (shared memory plus
-// UDPv4 on 127.0.0.1, unicast discovery, no multicast). A file must define the participant
+// into the binary at build time and loaded with load_XML_profiles_string() (UDPv4 on 127.0.0.1,
+// unicast discovery, no multicast, no shared memory). A file must define the participant
 // profile "sprayplan_participant" (deploy/profiles/*.xml do). One profile source per process:
 // Fast DDS keeps loaded profiles in a process-wide registry.
 
