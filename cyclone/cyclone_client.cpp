@@ -5,6 +5,11 @@
 //
 //   sprayplan-cyclone-client submit WORKPIECE --domain D -o DIR [--patches P] [--options JSON]
 //                                   [--job-id ID] [--timeout S] [-q]
+//   sprayplan-cyclone-client jobs --domain D [--json] [--wait S]
+//   sprayplan-cyclone-client cancel JOB_ID --domain D [--timeout S]
+//
+// `jobs` and `cancel` print what `sprayplan jobs` and `sprayplan cancel` print (the table, or
+// one JSON object a line with the same keys; the job's final state).
 //
 // Exit status as sprayplan's (SPEC §7): 2 usage or bad request, 3 unreadable workpiece, 4 no
 // service / the job failed / DDS did not start.
@@ -16,6 +21,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -78,8 +85,77 @@ struct Args {
   std::string workpiece, out_dir, job_id, options = "{}";
   int domain = -1, patches = 0;
   double timeout_s = 0;
-  bool quiet = false, verbose = false;
+  double wait_s = 2;  // jobs: how long to listen for the service
+  bool quiet = false, verbose = false, json = false;
 };
+
+void check_domain(int domain) {
+  if (domain < 0 || domain > 232) throw usage_error("--domain must be in 0..232, got " + std::to_string(domain));
+}
+
+/// The client's Cyclone DDS domain (the built-in localhost-only configuration unless
+/// CYCLONEDDS_URI names a plant's own) and its participant. Entities created on the
+/// participant after this are deleted before it.
+class Session {
+ public:
+  Session(int domain_id, bool verbose) {
+    // Cyclone warns on stderr of every remote endpoint it cannot use: here the service's
+    // protocol-internal ones, whose Fast DDS type information it rejects (deploy/README.md).
+    if (!verbose) dds_set_log_mask(DDS_LC_FATAL | DDS_LC_ERROR);
+    const char* uri = std::getenv("CYCLONEDDS_URI");
+    const bool own_config = uri != nullptr && *uri != '\0';
+    domain_ = std::make_unique<Entity>(
+        dds_create_domain(static_cast<dds_domainid_t>(domain_id), own_config ? nullptr : kCycloneLocalhostConfig),
+        "domain");
+    participant_ = std::make_unique<Entity>(
+        dds_create_participant(static_cast<dds_domainid_t>(domain_id), nullptr, nullptr), "participant");
+  }
+  dds_entity_t participant() const { return participant_->h; }
+
+ private:
+  std::unique_ptr<Entity> domain_, participant_;  // declared in creation order: deleted in reverse
+};
+
+/// One job's state from sprayplan/job_progress.
+struct Progress {
+  sprayplan_dds_ServiceState state = sprayplan_dds_SERVICE_QUEUED;
+  std::string phase, message;
+  std::uint32_t patches_done = 0, patches_total = 0;
+  double objective = 0, eta_s = -1;
+  std::int32_t queue_position = -1;
+};
+
+bool is_final(sprayplan_dds_ServiceState s) {
+  return s == sprayplan_dds_SERVICE_SUCCEEDED || s == sprayplan_dds_SERVICE_FAILED ||
+         s == sprayplan_dds_SERVICE_CANCELLED;
+}
+
+/// Takes every progress sample the reader holds into `jobs`: the latest state of each job.
+void take_progress(dds_entity_t reader, std::map<std::string, Progress>& jobs) {
+  constexpr int kBatch = 16;
+  void* samples[kBatch];
+  dds_sample_info_t infos[kBatch];
+  while (true) {
+    samples[0] = nullptr;
+    const dds_return_t n = dds_take(reader, samples, infos, kBatch, kBatch);
+    if (n <= 0) return;
+    for (dds_return_t i = 0; i < n; ++i) {
+      if (!infos[i].valid_data) continue;
+      const auto* p = static_cast<const sprayplan_dds_JobProgress*>(samples[i]);
+      if (p->protocol_version != kServiceProtocolVersion) continue;
+      Progress& j = jobs[p->job_id];
+      j.state = p->state;
+      j.phase = p->phase;
+      j.message = p->message;
+      j.patches_done = p->patches_done;
+      j.patches_total = p->patches_total;
+      j.objective = p->objective;
+      j.eta_s = p->eta_s;
+      j.queue_position = p->queue_position;
+    }
+    dds_return_loan(reader, samples, n);
+  }
+}
 
 std::string default_job_id(const std::string& workpiece) {
   std::string clean;
@@ -92,7 +168,7 @@ std::string default_job_id(const std::string& workpiece) {
 }
 
 int submit(const Args& a) {
-  if (a.domain < 0 || a.domain > 232) throw usage_error("--domain must be in 0..232, got " + std::to_string(a.domain));
+  check_domain(a.domain);
   if (!(a.timeout_s >= 0)) throw usage_error("--timeout must be >= 0");
   nlohmann::json options;
   try {
@@ -116,29 +192,20 @@ int submit(const Args& a) {
     for (int k = 0; k < 3; ++k) faces[static_cast<size_t>(3 * i + k)] = static_cast<std::int32_t>(mesh.faces(i, k));
   std::vector<double> target(mesh.vertex_target_mm.data(), mesh.vertex_target_mm.data() + mesh.vertex_target_mm.size());
 
-  // Cyclone warns on stderr of every remote endpoint it cannot use: here the service's
-  // protocol-internal ones, whose Fast DDS type information it rejects (deploy/README.md).
-  if (!a.verbose) dds_set_log_mask(DDS_LC_FATAL | DDS_LC_ERROR);
-  // The built-in localhost-only configuration, unless the plant names its own.
-  const char* uri = std::getenv("CYCLONEDDS_URI");
-  const bool own_config = uri != nullptr && *uri != '\0';
-  Entity domain(
-      dds_create_domain(static_cast<dds_domainid_t>(a.domain), own_config ? nullptr : kCycloneLocalhostConfig),
-      "domain");
-  Entity participant(dds_create_participant(static_cast<dds_domainid_t>(a.domain), nullptr, nullptr), "participant");
+  Session dds(a.domain, a.verbose);
   Entity request_t(
-      dds_create_topic(participant.h, &sprayplan_dds_JobRequest_desc, "sprayplan/job_request", nullptr, nullptr),
+      dds_create_topic(dds.participant(), &sprayplan_dds_JobRequest_desc, "sprayplan/job_request", nullptr, nullptr),
       "topic sprayplan/job_request");
   Entity progress_t(
-      dds_create_topic(participant.h, &sprayplan_dds_JobProgress_desc, "sprayplan/job_progress", nullptr, nullptr),
+      dds_create_topic(dds.participant(), &sprayplan_dds_JobProgress_desc, "sprayplan/job_progress", nullptr, nullptr),
       "topic sprayplan/job_progress");
   Entity result_t(
-      dds_create_topic(participant.h, &sprayplan_dds_JobResult_desc, "sprayplan/job_result", nullptr, nullptr),
+      dds_create_topic(dds.participant(), &sprayplan_dds_JobResult_desc, "sprayplan/job_result", nullptr, nullptr),
       "topic sprayplan/job_result");
   dds_qos_t* q = service_qos();
-  Entity progress_r(dds_create_reader(participant.h, progress_t.h, q, nullptr), "reader of sprayplan/job_progress");
-  Entity result_r(dds_create_reader(participant.h, result_t.h, q, nullptr), "reader of sprayplan/job_result");
-  Entity request_w(dds_create_writer(participant.h, request_t.h, q, nullptr), "writer of sprayplan/job_request");
+  Entity progress_r(dds_create_reader(dds.participant(), progress_t.h, q, nullptr), "reader of sprayplan/job_progress");
+  Entity result_r(dds_create_reader(dds.participant(), result_t.h, q, nullptr), "reader of sprayplan/job_result");
+  Entity request_w(dds_create_writer(dds.participant(), request_t.h, q, nullptr), "writer of sprayplan/job_request");
   dds_delete_qos(q);
 
   sprayplan_dds_JobRequest r{};
@@ -240,10 +307,108 @@ int submit(const Args& a) {
                           std::to_string(static_cast<int>(limit)) + " s (job " + job_id + ")");
 }
 
+/// `sprayplan jobs`: every job the service knows, from its durable progress states.
+int jobs(const Args& a) {
+  check_domain(a.domain);
+  if (!(a.wait_s >= 0)) throw usage_error("--wait must be >= 0");
+  Session dds(a.domain, a.verbose);
+  Entity progress_t(
+      dds_create_topic(dds.participant(), &sprayplan_dds_JobProgress_desc, "sprayplan/job_progress", nullptr, nullptr),
+      "topic sprayplan/job_progress");
+  dds_qos_t* q = service_qos();
+  Entity progress_r(dds_create_reader(dds.participant(), progress_t.h, q, nullptr), "reader of sprayplan/job_progress");
+  dds_delete_qos(q);
+  auto service_present = [&] {
+    dds_subscription_matched_status_t m{};
+    dds_get_subscription_matched_status(progress_r.h, &m);
+    return m.current_count > 0;
+  };
+  const auto t0 = Clock::now();
+  while (!service_present() && since(t0) < a.wait_s) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  if (!service_present())
+    throw environment_error("no service on domain " + std::to_string(a.domain) + " within " + std::to_string(a.wait_s) +
+                            " s");
+  // The durable states follow the match, but Cyclone cannot say when they are all in
+  // (dds_reader_wait_for_historical_data returns at once for TRANSIENT_LOCAL), and from Fast
+  // DDS's writers they come a second or more after the match. So: until none came for 0.5 s,
+  // at least 0.5 s, and up to 4 s while none came (a service with no jobs has none to send).
+  std::map<std::string, Progress> all;
+  const auto matched = Clock::now();
+  auto last = matched;
+  while (true) {
+    const size_t before = all.size();
+    take_progress(progress_r.h, all);
+    if (all.size() != before) last = Clock::now();
+    const double quiet = since(last);
+    if (since(matched) >= 0.5 && ((!all.empty() && quiet >= 0.5) || since(matched) >= 4)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (a.verbose)
+    std::fprintf(stderr, "sprayplan-cyclone-client: %zu job states, the last %.2f s after the match\n", all.size(),
+                 std::chrono::duration<double>(last - matched).count());
+  if (!a.json) std::printf("%-40s %-10s %-16s %9s %8s  %s\n", "JOB", "STATE", "PHASE", "PATCHES", "ETA_S", "MESSAGE");
+  for (const auto& [id, p] : all) {
+    if (a.json) {
+      std::printf("%s\n", nlohmann::json{{"job_id", id},
+                                         {"state", state_name(p.state)},
+                                         {"phase", p.phase},
+                                         {"patches_done", p.patches_done},
+                                         {"patches_total", p.patches_total},
+                                         {"objective", p.objective},
+                                         {"eta_s", p.eta_s},
+                                         {"queue_position", p.queue_position},
+                                         {"message", p.message}}
+                              .dump()
+                              .c_str());
+    } else {
+      std::printf("%-40s %-10s %-16s %4u/%-4u %8.0f  %s\n", id.c_str(), state_name(p.state), p.phase.c_str(),
+                  p.patches_done, p.patches_total, p.eta_s, p.message.c_str());
+    }
+  }
+  return 0;
+}
+
+/// `sprayplan cancel`: asks the service to cancel a job and waits for the job's final state.
+int cancel(const Args& a) {
+  check_domain(a.domain);
+  if (!(a.timeout_s > 0)) throw usage_error("--timeout must be > 0");
+  Session dds(a.domain, a.verbose);
+  Entity cancel_t(
+      dds_create_topic(dds.participant(), &sprayplan_dds_JobCancel_desc, "sprayplan/job_cancel", nullptr, nullptr),
+      "topic sprayplan/job_cancel");
+  Entity progress_t(
+      dds_create_topic(dds.participant(), &sprayplan_dds_JobProgress_desc, "sprayplan/job_progress", nullptr, nullptr),
+      "topic sprayplan/job_progress");
+  dds_qos_t* q = service_qos();
+  Entity progress_r(dds_create_reader(dds.participant(), progress_t.h, q, nullptr), "reader of sprayplan/job_progress");
+  Entity cancel_w(dds_create_writer(dds.participant(), cancel_t.h, q, nullptr), "writer of sprayplan/job_cancel");
+  dds_delete_qos(q);
+  sprayplan_dds_JobCancel c{};
+  c.job_id = const_cast<char*>(a.job_id.c_str());
+  c.protocol_version = kServiceProtocolVersion;
+  // TRANSIENT_LOCAL: the service gets the cancel when it matches.
+  if (const dds_return_t rc = dds_write(cancel_w.h, &c); rc != DDS_RETCODE_OK)
+    throw environment_error(std::string("Cyclone DDS: cannot write the cancel: ") + dds_strretcode(rc));
+  const auto t0 = Clock::now();
+  std::map<std::string, Progress> all;
+  while (since(t0) < a.timeout_s) {
+    take_progress(progress_r.h, all);
+    auto it = all.find(a.job_id);
+    if (it != all.end() && is_final(it->second.state)) {
+      std::printf("sprayplan-cyclone-client: job %s: %s%s%s\n", a.job_id.c_str(), state_name(it->second.state),
+                  it->second.message.empty() ? "" : ": ", it->second.message.c_str());
+      return 0;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  throw environment_error("the service did not confirm the cancel of job " + a.job_id + " within " +
+                          std::to_string(static_cast<int>(a.timeout_s)) + " s");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"sprayplan-cyclone-client: submit a job to `sprayplan serve` over Eclipse Cyclone DDS"};
+  CLI::App app{"sprayplan-cyclone-client: a job client of `sprayplan serve` over Eclipse Cyclone DDS"};
   app.require_subcommand(1);
   Args a;
   CLI::App* s =
@@ -258,12 +423,28 @@ int main(int argc, char** argv) {
   s->add_option("--timeout", a.timeout_s, "give up after this many seconds (0: never)")->capture_default_str();
   s->add_flag("-q,--quiet", a.quiet, "print nothing but errors and the summary");
   s->add_flag("-v,--verbose", a.verbose, "show Cyclone DDS's warnings (discovery)");
+  CLI::App* j = app.add_subcommand("jobs", "list the jobs of a service and their states (as `sprayplan jobs`)");
+  j->add_option("--domain", a.domain, "DDS domain of the service (0..232)")->required();
+  j->add_flag("--json", a.json, "one JSON object a line");
+  j->add_option("--wait", a.wait_s, "seconds to listen for the service")->capture_default_str();
+  j->add_flag("-v,--verbose", a.verbose, "show Cyclone DDS's warnings (discovery)");
+  CLI::App* c = app.add_subcommand("cancel", "cancel a queued or running job of a service (as `sprayplan cancel`)");
+  c->add_option("job_id", a.job_id, "the job")->required();
+  c->add_option("--domain", a.domain, "DDS domain of the service (0..232)")->required();
+  c->add_option("--timeout", a.timeout_s, "seconds to wait for the service's answer (default 5)");
+  c->add_flag("-v,--verbose", a.verbose, "show Cyclone DDS's warnings (discovery)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   try {
+    if (j->parsed()) return jobs(a);
+    if (c->parsed()) {
+      Args ca = a;
+      if (c->count("--timeout") == 0) ca.timeout_s = 5;  // submit's default (0) means never
+      return cancel(ca);
+    }
     return submit(a);
   } catch (const Error& e) {
     std::fprintf(stderr, "sprayplan-cyclone-client: error: %s\n", e.what());

@@ -1,5 +1,6 @@
 # Install rules and the Debian package (`cmake --build build --target package`, CPack DEB):
 #   /usr/bin/sprayplan
+#   /usr/bin/sprayplan-cyclone-client                    where Cyclone DDS was found (cyclone/)
 #   /etc/sprayplan/{localhost,lan,discovery-server}.xml   DDS profiles (conffiles)
 #   /usr/lib/systemd/system/*.service                    every unit in deploy/systemd
 #   /usr/share/man/man1/sprayplan.1.gz                   generated from --help by help2man
@@ -10,6 +11,11 @@
 include(GNUInstallDirs)
 
 install(TARGETS sprayplan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The second vendor's job client: a plant's own Cyclone DDS program can start from it. Its
+# library (libddsc) comes into Depends through dpkg-shlibdeps.
+if(SPRAYPLAN_HAVE_CYCLONE)
+  install(TARGETS sprayplan-cyclone-client RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 file(GLOB SPRAYPLAN_PROFILES ${PROJECT_SOURCE_DIR}/deploy/profiles/*.xml)
 install(FILES ${SPRAYPLAN_PROFILES} DESTINATION /etc/sprayplan)
 file(GLOB SPRAYPLAN_UNITS ${PROJECT_SOURCE_DIR}/deploy/systemd/*.service)

@@ -53,7 +53,7 @@ endif()
 # The Debian package: CPack builds it, dpkg -x unpacks it into a scratch root, its binary runs.
 add_test(NAME debian_package
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR}
-                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/package ${PROJECT_VERSION})
+                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/package ${PROJECT_VERSION} $<BOOL:${SPRAYPLAN_HAVE_CYCLONE}>)
 set_tests_properties(debian_package PROPERTIES TIMEOUT 600)
 # Build guards: the files .clang-format keeps formatted, and .clang-tidy's checks over them.
 find_program(CLANG_FORMAT clang-format)

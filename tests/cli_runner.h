@@ -35,11 +35,12 @@ inline std::string slurp(const std::string& path) {
   return ss.str();
 }
 
-/// `shell` runs first in the same /bin/sh (a ulimit, a trap, a command such as setpriv that the
-/// binary is then an argument of).
-inline CliRun run_cli(const std::string& args, const std::string& dir, const std::string& shell = "") {
+/// Runs `binary args` through /bin/sh; `shell` runs first in the same /bin/sh (a ulimit, a trap,
+/// a command such as setpriv that the binary is then an argument of).
+inline CliRun run_program(const std::string& binary, const std::string& args, const std::string& dir,
+                          const std::string& shell = "") {
   const std::string out = dir + "/stdout.txt", err = dir + "/stderr.txt";
-  const std::string cmd = shell + " " + std::string(SPRAYPLAN_BINARY) + " " + args + " >" + out + " 2>" + err;
+  const std::string cmd = shell + " " + binary + " " + args + " >" + out + " 2>" + err;
   const int raw = std::system(cmd.c_str());
   CliRun r;
   if (WIFEXITED(raw)) r.status = WEXITSTATUS(raw);
@@ -47,6 +48,10 @@ inline CliRun run_cli(const std::string& args, const std::string& dir, const std
   r.out = slurp(out);
   r.err = slurp(err);
   return r;
+}
+
+inline CliRun run_cli(const std::string& args, const std::string& dir, const std::string& shell = "") {
+  return run_program(SPRAYPLAN_BINARY, args, dir, shell);
 }
 
 }  // namespace sprayplan::test

@@ -4,10 +4,11 @@
 # profiles as conffiles; unpacked into a scratch root with dpkg -x it holds the binary, which
 # runs from there (--version), the DDS profiles under /etc/sprayplan, every unit of
 # deploy/systemd pointing at the installed binary, the man page made from --help, the bash
-# completion and the docs.
-# Usage: package_test.sh BUILD_DIR SCRATCH_DIR VERSION
+# completion and the docs; where Cyclone DDS was built (CYCLONE = 1) also the Cyclone job
+# client, which runs from there too, with libddsc in Depends.
+# Usage: package_test.sh BUILD_DIR SCRATCH_DIR VERSION [CYCLONE]
 set -euo pipefail
-build=$1 scratch=$2 version=$3
+build=$1 scratch=$2 version=$3 cyclone=${4:-0}
 src=$(cd "$(dirname "$0")/.." && pwd)
 rm -rf "$scratch" && mkdir -p "$scratch"
 fail() { echo "package_test: $*" >&2; exit 1; }
@@ -61,7 +62,18 @@ bash -n "$comp" || fail "completion does not parse"
 # The completion offers plan's options as the binary lists them.
 words=$(bash -c "source '$comp'; COMP_WORDS=('$root/usr/bin/sprayplan' plan --gun); COMP_CWORD=2; _sprayplan; echo \"\${COMPREPLY[*]}\"")
 [[ $words == *--gun-spacing* ]] || fail "completion of 'plan --gun' gave '$words'"
+client=$root/usr/bin/sprayplan-cyclone-client
+if [[ $cyclone == 1 ]]; then
+  grep -q libddsc "$scratch/depends" || fail "Depends lacks libddsc (the Cyclone client): $(cat "$scratch/depends")"
+  help=$("$client" --help) || fail "the unpacked Cyclone client does not run"
+  for sub in submit jobs cancel; do
+    grep -q "^  $sub" <<<"$help" || fail "the Cyclone client's --help lacks '$sub': $help"
+  done
+  [[ -f $root/etc/sprayplan/cyclone-localhost.xml ]] || fail "no cyclone-localhost.xml"
+else
+  [[ ! -e $client ]] || fail "a Cyclone client in a build without Cyclone"
+fi
 for d in README.md deploy-README.md copyright; do
   [[ -f $root/usr/share/doc/sprayplan/$d ]] || fail "doc $d missing"
 done
-echo "package_test: ok ($units units, $(find "$root" -type f | wc -l) files)"
+echo "package_test: ok ($units units, $(find "$root" -type f | wc -l) files, Cyclone client: $cyclone)"

@@ -1,13 +1,17 @@
 // The second vendor (issue 9): sprayplan-cyclone-client, on Eclipse Cyclone DDS, submits a job to
-// `sprayplan serve` (Fast DDS) and writes its outputs from the result topic. Processes on the
-// private domain 210, each with its vendor's localhost-only set-up; CTest runs these
+// `sprayplan serve` (Fast DDS) and writes its outputs from the result topic, lists the service's
+// jobs and cancels them. Processes on the private domain 210 (211: a domain with no service),
+// each with its vendor's localhost-only set-up; CTest runs these
 // (CycloneClient.*) as one entry in a loopback-only network namespace (run_in_netns.sh).
 // Built only where Cyclone is (cyclone/CMakeLists.txt defines SPRAYPLAN_CYCLONE_CLIENT).
 #ifdef SPRAYPLAN_CYCLONE_CLIENT
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "child_process.h"
 #include "cli_runner.h"
@@ -129,6 +133,74 @@ TEST_F(CycloneClient, ItsJobGivesTheGunsOfTheSameJobSubmittedWithSprayplanSubmit
 
   ::kill(serve.pid, SIGTERM);
   EXPECT_EQ(serve.wait(20), 0) << log("serve");
+}
+
+// jobs and cancel over Cyclone, on the set-up of Service.CancelTakesAQueuedJob...: a service
+// with no worker, so the first job runs (waiting for one) and the second stays queued.
+TEST_F(CycloneClient, JobsListsWhatSprayplanJobsListsAndCancelStopsAQueuedAndARunningJob) {
+  const std::string d = std::to_string(kDomain);
+  keep(test::start({"serve", "--domain", d, "--state-dir", dir_ + "/state", "--worker-wait", "100"},
+                   dir_ + "/serve.log"));
+  for (const std::string id : {"running", "queued"}) {
+    auto s = test::start({"submit", dir_ + "/plane.ply", "--domain", d, "-o", dir_ + "/out-" + id, "--job-id", id, "-q",
+                          "--timeout", "60", "--patches", "2", "--sample-spacing", "6", "--gun-spacing", "6"},
+                         dir_ + "/submit-" + id + ".log");
+    ASSERT_EQ(s->wait(60), 0) << log("submit-" + id);
+  }
+  auto cyclone = [&](const std::string& args) { return test::run_program(SPRAYPLAN_CYCLONE_CLIENT, args, dir_); };
+  auto parse = [](const std::string& out) {
+    std::map<std::string, nlohmann::json> jobs;
+    std::istringstream in(out);
+    for (std::string line; std::getline(in, line);) {
+      const nlohmann::json j = nlohmann::json::parse(line);
+      jobs[j.at("job_id")] = j;
+    }
+    return jobs;
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  std::map<std::string, nlohmann::json> listed;
+  bool running = false;
+  while (!running && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(30)) {
+    const test::CliRun r = cyclone("jobs --json --domain " + d);
+    ASSERT_EQ(r.status, 0) << r.err;
+    listed = parse(r.out);
+    running = listed.count("running") && listed.at("running")["state"] == "RUNNING" &&
+              listed.at("running")["phase"] == "patches";
+  }
+  ASSERT_TRUE(running) << log("serve");
+  ASSERT_EQ(listed.count("queued"), 1u);
+  EXPECT_EQ(listed.at("queued")["state"], "QUEUED");
+  EXPECT_EQ(listed.at("queued")["queue_position"], 0);
+  EXPECT_EQ(listed.at("running")["patches_done"], 0);
+  EXPECT_EQ(listed.at("running")["patches_total"], 2);
+  // The same listing as sprayplan jobs: the same jobs, keys and values (the running job's eta
+  // and objective stay put while no worker comes).
+  const test::CliRun fast = test::run_cli("jobs --json --domain " + d, dir_);
+  ASSERT_EQ(fast.status, 0) << fast.err;
+  EXPECT_EQ(parse(fast.out), listed) << fast.out;
+  const test::CliRun table = cyclone("jobs --domain " + d);
+  const test::CliRun fast_table = test::run_cli("jobs --domain " + d, dir_);
+  ASSERT_EQ(table.status, 0) << table.err;
+  EXPECT_EQ(table.out, fast_table.out);
+
+  test::CliRun c = cyclone("cancel queued --domain " + d);
+  EXPECT_EQ(c.status, 0) << c.err;
+  EXPECT_NE(c.out.find("job queued: CANCELLED: cancelled while queued"), std::string::npos) << c.out;
+  c = cyclone("cancel running --domain " + d);
+  EXPECT_EQ(c.status, 0) << c.err;
+  EXPECT_NE(c.out.find("job running: CANCELLED: cancelled while running"), std::string::npos) << c.out;
+  // As the Fast DDS client sees it.
+  listed = parse(test::run_cli("jobs --json --domain " + d, dir_).out);
+  EXPECT_EQ(listed.at("running")["state"], "CANCELLED");
+  EXPECT_EQ(listed.at("queued")["state"], "CANCELLED");
+  // A job the service does not know gets no answer: exit 4 with one line.
+  c = cyclone("cancel nosuchjob --timeout 1 --domain " + d);
+  EXPECT_EQ(c.status, 4);
+  EXPECT_NE(c.err.find("did not confirm the cancel of job nosuchjob"), std::string::npos) << c.err;
+  // No service on another domain: exit 4.
+  c = cyclone("jobs --domain 211 --wait 0.5");
+  EXPECT_EQ(c.status, 4);
+  EXPECT_NE(c.err.find("no service on domain 211"), std::string::npos) << c.err;
 }
 
 }  // namespace
