@@ -329,9 +329,9 @@ int jobs(const Args& a) {
     throw environment_error("no service on domain " + std::to_string(a.domain) + " within " + std::to_string(a.wait_s) +
                             " s");
   // The durable states follow the match, but Cyclone cannot say when they are all in
-  // (dds_reader_wait_for_historical_data returns at once for TRANSIENT_LOCAL), and from Fast
-  // DDS's writers they come a second or more after the match. So: until none came for 0.5 s,
-  // at least 0.5 s, and up to 4 s while none came (a service with no jobs has none to send).
+  // (dds_reader_wait_for_historical_data returns at once for TRANSIENT_LOCAL), and they may come
+  // a writer's heartbeat after it (deploy/README.md). So: until none came for 0.5 s, at least
+  // 0.5 s, and up to 4 s while none came (a service with no jobs has none to send).
   std::map<std::string, Progress> all;
   const auto matched = Clock::now();
   auto last = matched;

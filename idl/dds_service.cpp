@@ -58,6 +58,11 @@ fdds::DataWriterQos writer_qos() {
   q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   q.data_sharing().off();
   q.writer_data_lifecycle().autodispose_unregistered_instances = true;
+  // A sample that reaches a reader before the reader has matched its writer (a cancel or a
+  // request written at once by a client, the history a late reader gets) is repaired at the
+  // writer's next heartbeat: at Fast DDS's default of 3 s, `sprayplan cancel` took 3.4-3.6 s in
+  // 4 of 80 runs (0.2-0.95 s otherwise). Heartbeats go only while a reader has not acknowledged.
+  q.reliable_writer_qos().times.heartbeatPeriod = {0, 250000000};
   return q;
 }
 
