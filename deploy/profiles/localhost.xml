@@ -19,10 +19,10 @@
   whenever the killed process's port listener was busy at the kill (its watchdog then never
   marks the port broken); `fastdds shm clean` cannot help, it is what unlinks the port. A
   service restarted after kill -9 then never saw its live workers (the Service test, about one
-  run in five under load; DdsTransport.ACoordinatorRestartedAfterAKill... every time), and a
-  worker restarted after a kill could never get a task. The kernel delivers a UDP datagram to
-  whoever has the port now, and on loopback UDP with 4 MB socket buffers is as fast as shared
-  memory for these samples (bench_dds_transport, deploy/README.md).
+  run in five under load; DdsTransport.ACoordinatorRestartedAfterAKill... every time), and
+  (issue 9's red team) a worker replaced after a kill never got a task. The kernel delivers a
+  UDP datagram to whoever has the port now, and on loopback UDP with 4 MB socket buffers is as
+  fast as shared memory for these samples (bench_dds_transport, deploy/README.md).
 
   maxInitialPeersRange: with unicast discovery a participant announces itself to the ports of
   participant ids 0 .. range-1 on 127.0.0.1; the default (4) reaches only 4 participants of a
