@@ -1,6 +1,6 @@
 // The second vendor (issue 9): sprayplan-cyclone-client, on Eclipse Cyclone DDS, submits a job to
 // `sprayplan serve` (Fast DDS) and writes its outputs from the result topic, lists the service's
-// jobs and cancels them. Processes on the private domain 210 (211: a domain with no service),
+// jobs and cancels them. Processes on the private domain 210 (218: a domain with no service),
 // each with its vendor's localhost-only set-up; CTest runs these
 // (CycloneClient.*) as one entry in a loopback-only network namespace (run_in_netns.sh).
 // Built only where Cyclone is (cyclone/CMakeLists.txt defines SPRAYPLAN_CYCLONE_CLIENT).
@@ -198,9 +198,9 @@ TEST_F(CycloneClient, JobsListsWhatSprayplanJobsListsAndCancelStopsAQueuedAndARu
   EXPECT_EQ(c.status, 4);
   EXPECT_NE(c.err.find("did not confirm the cancel of job nosuchjob"), std::string::npos) << c.err;
   // No service on another domain: exit 4.
-  c = cyclone("jobs --domain 211 --wait 0.5");
+  c = cyclone("jobs --domain 218 --wait 0.5");
   EXPECT_EQ(c.status, 4);
-  EXPECT_NE(c.err.find("no service on domain 211"), std::string::npos) << c.err;
+  EXPECT_NE(c.err.find("no service on domain 218"), std::string::npos) << c.err;
 }
 
 }  // namespace
