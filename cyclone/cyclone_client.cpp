@@ -102,10 +102,12 @@ class Session {
     // Cyclone warns on stderr of every remote endpoint it cannot use: here the service's
     // protocol-internal ones, whose Fast DDS type information it rejects (deploy/README.md).
     if (!verbose) dds_set_log_mask(DDS_LC_FATAL | DDS_LC_ERROR);
+    // An explicit dds_create_domain does not read CYCLONEDDS_URI itself (NULL is Cyclone's
+    // defaults, with multicast on every interface): the variable's text is passed on.
     const char* uri = std::getenv("CYCLONEDDS_URI");
     const bool own_config = uri != nullptr && *uri != '\0';
     domain_ = std::make_unique<Entity>(
-        dds_create_domain(static_cast<dds_domainid_t>(domain_id), own_config ? nullptr : kCycloneLocalhostConfig),
+        dds_create_domain(static_cast<dds_domainid_t>(domain_id), own_config ? uri : kCycloneLocalhostConfig),
         "domain");
     participant_ = std::make_unique<Entity>(
         dds_create_participant(static_cast<dds_domainid_t>(domain_id), nullptr, nullptr), "participant");
