@@ -1,11 +1,11 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  sprayplan's localhost-only profile without shared memory: every byte between the participants
-  of one host goes over UDPv4 on 127.0.0.1, where `tcpdump -i lo` or Wireshark sees it. For
-  looking at the wire (the DDS-Security tests capture it to show that no workpiece byte travels
-  in the clear, tests/test_security.cpp) and for hosts whose /dev/shm is unusable; slower than
-  localhost.xml for large samples. Otherwise the same as localhost.xml: no multicast, unicast
-  discovery on 127.0.0.1, 32 participants per host.
+  sprayplan's localhost-only profile for looking at the wire: every byte between the participants
+  of one host goes over UDPv4 on 127.0.0.1, where `tcpdump -i lo` or Wireshark sees it (the
+  DDS-Security tests capture it to show that no workpiece byte travels in the clear,
+  tests/test_security.cpp). Today localhost.xml has no shared memory either (its comment says
+  why); this file keeps that guarantee for a capture whatever localhost.xml becomes. No
+  multicast, unicast discovery on 127.0.0.1, 32 participants per host.
   `sprayplan coordinator|worker|serve|submit|jobs|cancel ... --profile deploy/profiles/localhost-udp.xml`
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
