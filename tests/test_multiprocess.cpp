@@ -86,12 +86,14 @@ TEST_F(MultiProcess, AWorkerKilledMidJobIsReplacedAndTheCoverIsTheSame) {
   o.participant_name = "test observer";
   auto observer = dist::make_dds_coordinator_transport(o);
   bool killed = false;
+  int killed_patch = -1;
   const auto t0 = Clock::now();
   while (!killed && std::chrono::duration<double>(Clock::now() - t0).count() < 60) {
     for (const dist::WorkerInfo& w : observer->workers())
       if (w.status.worker_id == "victim" && w.alive && w.status.state == dist::WorkerState::kBusy) {
         ::kill(w1->pid, SIGKILL);
         killed = true;
+        killed_patch = w.status.patch_id;
       }
     observer->wait_result(std::chrono::milliseconds(20));
   }
@@ -99,7 +101,16 @@ TEST_F(MultiProcess, AWorkerKilledMidJobIsReplacedAndTheCoverIsTheSame) {
   ASSERT_EQ(c->wait(120), 0) << test::slurp(dir_ + "/dds.log");
   const nlohmann::json r = report("dds");
   EXPECT_GE(r["distribution"]["reassignments"].get<int>(), 1);
-  for (const auto& p : r["distribution"]["per_patch"]) EXPECT_EQ(p["worker"], "survivor");
+  // The patch it died on went to the survivor. A patch the victim finished before the observer
+  // saw it busy again (status samples can trail a fast solve) is legitimately its own.
+  int survivors = 0;
+  for (const auto& p : r["distribution"]["per_patch"]) {
+    if (p["patch"] == killed_patch) {
+      EXPECT_EQ(p["worker"], "survivor") << "patch " << killed_patch;
+    }
+    survivors += p["worker"] == "survivor" ? 1 : 0;
+  }
+  EXPECT_GE(survivors, 2) << "the survivor solves its own patches and the one the victim died on";
   const std::string local = in_process(4);
   EXPECT_EQ(test::slurp(dir_ + "/dds/guns.csv"), test::slurp(local + "/guns.csv"));
   if (std::filesystem::exists("/usr/bin/fastdds")) (void)std::system("fastdds shm clean >/dev/null 2>&1");
