@@ -1,8 +1,8 @@
 // bench_dds_transport: what the Fast DDS transport costs on this machine.
 //   - big tasks and results: a coordinator transport and a worker transport in one process (two
 //     participants, intraprocess delivery off, so samples go through the profile's transports:
-//     UDPv4 on 127.0.0.1 with the built-in profile, shared memory with a profile that has it). Per size: publish_task (conversion,
-//     serialisation, send), the time until the worker holds the task (transfer, deserialisation,
+//     UDPv4 on 127.0.0.1 with the built-in profile, shared memory with a profile that has it). Per size: publish_task
+//     (conversion, serialisation, send), the time until the worker holds the task (transfer, deserialisation,
 //     conversion, validation), and a result of the same size back.
 //   - liveliness: a worker in a child process is SIGKILLed; the time until the coordinator's
 //     workers() says alive = false.
@@ -10,6 +10,7 @@
 //                            [--lease 2]
 // Uses the built-in localhost profile unless --profile; domain 200 by default (never 0).
 
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -20,7 +21,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <filesystem>
 #include <sstream>
 #include <string>
@@ -147,18 +147,26 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
-    if (a == "--profile") o.profile_file = next();
-    else if (a == "--domain") o.domain_id = std::atoi(next().c_str());
-    else if (a == "--lease") o.lease_s = std::atof(next().c_str());
-    else if (a == "--reps") reps = std::atoi(next().c_str());
-    else if (a == "--kills") kills = std::atoi(next().c_str());
-    else if (a == "--child") child_id = next();
+    if (a == "--profile")
+      o.profile_file = next();
+    else if (a == "--domain")
+      o.domain_id = std::atoi(next().c_str());
+    else if (a == "--lease")
+      o.lease_s = std::atof(next().c_str());
+    else if (a == "--reps")
+      reps = std::atoi(next().c_str());
+    else if (a == "--kills")
+      kills = std::atoi(next().c_str());
+    else if (a == "--child")
+      child_id = next();
     else if (a == "--sizes") {
       sizes.clear();
       std::stringstream ss(next());
       for (std::string s; std::getline(ss, s, ',');) sizes.push_back(std::atof(s.c_str()));
     } else {
-      std::fprintf(stderr, "usage: %s [--profile FILE] [--domain N] [--sizes 1,10,20,50] [--reps 3] [--kills 3] [--lease 2]\n", argv[0]);
+      std::fprintf(stderr,
+                   "usage: %s [--profile FILE] [--domain N] [--sizes 1,10,20,50] [--reps 3] [--kills 3] [--lease 2]\n",
+                   argv[0]);
       return 2;
     }
   }
@@ -248,8 +256,8 @@ int main(int argc, char** argv) {
     std::vector<double> noticed;
     for (int k = 0; k < kills; ++k) {
       const std::string id = "victim" + std::to_string(k);
-      std::vector<std::string> args{exe, "--domain", std::to_string(o.domain_id), "--lease", std::to_string(o.lease_s),
-                                    "--child", id};
+      std::vector<std::string> args{
+          exe, "--domain", std::to_string(o.domain_id), "--lease", std::to_string(o.lease_s), "--child", id};
       if (!o.profile_file.empty()) args.insert(args.end(), {"--profile", o.profile_file});
       std::vector<char*> argv_c;
       for (auto& s : args) argv_c.push_back(s.data());

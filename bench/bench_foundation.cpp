@@ -3,6 +3,7 @@
 // Goal (issue 2): all of it under 3 s on a 2-core machine; the paper spent 32 s on visibility.
 //
 //   build/bench/bench_foundation [--triangles N]
+#include <omp.h>
 #include <sys/resource.h>
 
 #include <chrono>
@@ -10,7 +11,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <omp.h>
 
 #include "sprayplan/coating.h"
 #include "sprayplan/guns.h"
@@ -59,11 +59,13 @@ int main(int argc, char** argv) {
   TurkSummary ts;
   const SurfacePoints samples = distribute_points(mesh, topo, turk, &ts);
   const Eigen::VectorXd bd = boundary_distance(mesh, topo, samples.position, 16.15);
-  phase("sampling (Turk, 4.2 mm)", t, std::to_string(samples.size()) + " samples, " + std::to_string(ts.neighbour_tests) + " neighbour tests");
+  phase("sampling (Turk, 4.2 mm)", t,
+        std::to_string(samples.size()) + " samples, " + std::to_string(ts.neighbour_tests) + " neighbour tests");
 
   t = now();
   const GunSurface surface = build_gun_surface(mesh, topo, 16.15);
-  phase("directions + boundary strip", t, std::to_string(surface.mesh.num_faces() - surface.workpiece_faces) + " strip faces");
+  phase("directions + boundary strip", t,
+        std::to_string(surface.mesh.num_faces() - surface.workpiece_faces) + " strip faces");
 
   t = now();
   GunLayoutOptions g;
@@ -78,9 +80,10 @@ int main(int argc, char** argv) {
   VisibilitySummary vs;
   const Eigen::VectorXd d = Eigen::VectorXd::Constant(guns.size(), 48.75);
   const PairSet pairs = compute_visibility(index, guns.base, guns.direction, d, VisibilityOptions{}, *embree, &vs);
-  phase("visibility (Embree)", t, std::to_string(vs.candidates) + " candidates, " + std::to_string(vs.visible) + " visible (cone " +
-                                      std::to_string(vs.candidate_seconds).substr(0, 5) + " s, rays " +
-                                      std::to_string(vs.occlusion_seconds).substr(0, 5) + " s)");
+  phase("visibility (Embree)", t,
+        std::to_string(vs.candidates) + " candidates, " + std::to_string(vs.visible) + " visible (cone " +
+            std::to_string(vs.candidate_seconds).substr(0, 5) + " s, rays " +
+            std::to_string(vs.occlusion_seconds).substr(0, 5) + " s)");
 
   t = now();
   const DepositionModel model;
@@ -91,8 +94,8 @@ int main(int argc, char** argv) {
   const Eigen::VectorXd a = simulate_thickness(model, samples.position, samples.normal, state, pairs);
   const ErrorStats st = error_stats(relative_errors(a, Eigen::VectorXd::Ones(samples.size())));
   char buf[160];
-  std::snprintf(buf, sizeof buf, "t* = %.4f s; initial cover mean %.2f %%, max %.2f %%", tau, 100 * st.mean_abs_rel_error,
-                100 * st.max_abs_rel_error);
+  std::snprintf(buf, sizeof buf, "t* = %.4f s; initial cover mean %.2f %%, max %.2f %%", tau,
+                100 * st.mean_abs_rel_error, 100 * st.max_abs_rel_error);
   phase("one simulation (t*, A)", t, buf);
 
   std::printf("%-28s %10.3f  goal < 3 s (paper: 32 s for visibility alone)\n", "total", total);

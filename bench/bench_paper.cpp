@@ -29,9 +29,12 @@ double now() { return std::chrono::duration<double>(std::chrono::steady_clock::n
 struct Paper {
   double mean, max;  // Table 1, percent
 };
-const std::map<std::string, Paper> kTable1 = {{"plane", {0.025, 0.07}},           {"saddle", {0.031, 0.12}},
-                                              {"cylinder", {0.035, 0.13}},        {"sphere", {0.036, 0.10}},
-                                              {"interior-cylinder", {0.043, 0.11}}, {"interior-sphere", {0.043, 0.14}}};
+const std::map<std::string, Paper> kTable1 = {{"plane", {0.025, 0.07}},
+                                              {"saddle", {0.031, 0.12}},
+                                              {"cylinder", {0.035, 0.13}},
+                                              {"sphere", {0.036, 0.10}},
+                                              {"interior-cylinder", {0.043, 0.11}},
+                                              {"interior-sphere", {0.043, 0.14}}};
 
 PlanResult run(const Mesh& mesh, PlanOptions o) { return plan(mesh, o); }
 
@@ -53,10 +56,12 @@ int main(int argc, char** argv) {
   // Table 1.
   {
     std::ofstream csv(dir + "/table1.csv");
-    csv << "shape,solver,samples,guns,interior_mean_pct,interior_max_pct,dense_interior_mean_pct,dense_interior_max_pct,"
+    csv << "shape,solver,samples,guns,interior_mean_pct,interior_max_pct,dense_interior_mean_pct,dense_interior_max_"
+           "pct,"
            "all_mean_pct,all_max_pct,paper_mean_pct,paper_max_pct,seconds\n";
     md << "## Table 1: coating errors on the basic shapes (interior, %)\n\n"
-       << "| shape | solver | samples / guns | mean at samples | max at samples | mean dense | max dense | mean all samples | max all samples | paper mean | paper max |\n"
+       << "| shape | solver | samples / guns | mean at samples | max at samples | mean dense | max dense | mean all "
+          "samples | max all samples | paper mean | paper max |\n"
        << "|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const char* name : {"plane", "saddle", "cylinder", "sphere", "interior-cylinder", "interior-sphere"}) {
       const Mesh mesh = generate_shape(*parse_shape(name));
@@ -68,7 +73,8 @@ int main(int argc, char** argv) {
         const PlanResult r = run(mesh, o);
         const Paper p = kTable1.at(name);
         char line[512];
-        std::snprintf(line, sizeof line, "| %s | %s | %d / %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f |\n", name,
+        std::snprintf(line, sizeof line,
+                      "| %s | %s | %d / %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f |\n", name,
                       std::string(solver_name(kind)).c_str(), r.samples.points.size(), r.guns.size(),
                       100 * r.samples.inner.mean_abs_rel_error, 100 * r.samples.inner.max_abs_rel_error,
                       100 * r.dense.inner.mean_abs_rel_error, 100 * r.dense.inner.max_abs_rel_error,
@@ -77,8 +83,8 @@ int main(int argc, char** argv) {
         csv << name << ',' << solver_name(kind) << ',' << r.samples.points.size() << ',' << r.guns.size() << ','
             << 100 * r.samples.inner.mean_abs_rel_error << ',' << 100 * r.samples.inner.max_abs_rel_error << ','
             << 100 * r.dense.inner.mean_abs_rel_error << ',' << 100 * r.dense.inner.max_abs_rel_error << ','
-            << 100 * r.samples.all.mean_abs_rel_error << ',' << 100 * r.samples.all.max_abs_rel_error << ',' << p.mean << ','
-            << p.max << ',' << now() - t0 << '\n';
+            << 100 * r.samples.all.mean_abs_rel_error << ',' << 100 * r.samples.all.max_abs_rel_error << ',' << p.mean
+            << ',' << p.max << ',' << now() - t0 << '\n';
         std::fprintf(stderr, "table 1: %s %s done\n", name, std::string(solver_name(kind)).c_str());
       }
     }
@@ -96,8 +102,8 @@ int main(int argc, char** argv) {
       o.cd = cd;
       o.wls_rounds = 0;
       const PlanResult r = run(mesh, o);
-      csv << cd << ',' << 100 * r.samples.inner.mean_abs_rel_error << ',' << 100 * r.dense.inner.mean_abs_rel_error << ','
-          << 100 * r.samples.inner.max_abs_rel_error << '\n';
+      csv << cd << ',' << 100 * r.samples.inner.mean_abs_rel_error << ',' << 100 * r.dense.inner.mean_abs_rel_error
+          << ',' << 100 * r.samples.inner.max_abs_rel_error << '\n';
       char line[256];
       std::snprintf(line, sizeof line, "| %.1f | %.4f | %.4f | %.3f |\n", cd, 100 * r.samples.inner.mean_abs_rel_error,
                     100 * r.dense.inner.mean_abs_rel_error, 100 * r.samples.inner.max_abs_rel_error);
@@ -135,7 +141,8 @@ int main(int argc, char** argv) {
     csv << "area_mm2,samples,guns,pairs,iterations,evaluations,pair_evaluations,optimisation_s,visibility_s\n";
     md << "\n## Fig. 3: descent iterations against area (samples and guns at 8 mm: one per 64 mm²)\n\n"
        << "The work of an iteration is the influence evaluations it makes: pairs × evaluations.\n\n"
-       << "| area (mm²) | samples | guns | pairs | pairs per mm² | iterations | evaluations | pair evaluations per iteration | per iteration and mm² | optimisation (s) | per iteration (ms) | visibility (s) |\n"
+       << "| area (mm²) | samples | guns | pairs | pairs per mm² | iterations | evaluations | pair evaluations per "
+          "iteration | per iteration and mm² | optimisation (s) | per iteration (ms) | visibility (s) |\n"
        << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (double area = 10000; area <= 80000; area += 10000) {
       const double side = std::sqrt(area);
@@ -160,11 +167,12 @@ int main(int argc, char** argv) {
       const auto& lv = r.hierarchy.levels.back();
       const int its = std::max(1, lv.solve.iterations);
       const double per_it = static_cast<double>(r.hierarchy.pair_evaluations) / its;
-      csv << area << ',' << r.samples.points.size() << ',' << r.guns.size() << ',' << lv.pairs << ',' << lv.solve.iterations
-          << ',' << lv.solve.evaluations << ',' << r.hierarchy.pair_evaluations << ',' << opt_s << ',' << vis_s << '\n';
+      csv << area << ',' << r.samples.points.size() << ',' << r.guns.size() << ',' << lv.pairs << ','
+          << lv.solve.iterations << ',' << lv.solve.evaluations << ',' << r.hierarchy.pair_evaluations << ',' << opt_s
+          << ',' << vis_s << '\n';
       char line[384];
-      std::snprintf(line, sizeof line, "| %.0f | %d | %d | %ld | %.3f | %d | %d | %.0f | %.2f | %.3f | %.3f | %.3f |\n", area,
-                    r.samples.points.size(), r.guns.size(), static_cast<long>(lv.pairs), lv.pairs / area,
+      std::snprintf(line, sizeof line, "| %.0f | %d | %d | %ld | %.3f | %d | %d | %.0f | %.2f | %.3f | %.3f | %.3f |\n",
+                    area, r.samples.points.size(), r.guns.size(), static_cast<long>(lv.pairs), lv.pairs / area,
                     lv.solve.iterations, lv.solve.evaluations, per_it, per_it / area, opt_s, 1e3 * opt_s / its, vis_s);
       md << line;
     }
@@ -194,13 +202,14 @@ int main(int argc, char** argv) {
       csv << '\n';
     }
     md << "\n## Fig. 4 (" << target << " target): objective of the finest level against iteration\n\n"
-       << "| iteration | descent, plain | descent, hierarchy | L-BFGS-B, plain | L-BFGS-B, hierarchy |\n|---|---|---|---|---|\n";
+       << "| iteration | descent, plain | descent, hierarchy | L-BFGS-B, plain | L-BFGS-B, hierarchy "
+          "|\n|---|---|---|---|---|\n";
     for (size_t i : {0, 1, 2, 5, 10, 20, 50, 100, 200, 500}) {
       if (i >= n) break;
       char line[256];
       auto at = [&](const std::vector<double>& c) { return i < c.size() ? c[i] : c.back(); };
-      std::snprintf(line, sizeof line, "| %zu | %.3e | %.3e | %.3e | %.3e |\n", i, at(curves[0]), at(curves[1]), at(curves[2]),
-                    at(curves[3]));
+      std::snprintf(line, sizeof line, "| %zu | %.3e | %.3e | %.3e | %.3e |\n", i, at(curves[0]), at(curves[1]),
+                    at(curves[2]), at(curves[3]));
       md << line;
     }
     std::fprintf(stderr, "fig 4 %s done\n", target);
@@ -225,8 +234,8 @@ int main(int argc, char** argv) {
                     100 * w.interior_max_abs_rel_error, w.solve.final.z);
       md << line;
     }
-    md << "\nKept round: " << r.hierarchy.kept_round << "; dense interior mean " << 100 * r.dense.inner.mean_abs_rel_error
-       << " %, max " << 100 * r.dense.inner.max_abs_rel_error << " %.\n";
+    md << "\nKept round: " << r.hierarchy.kept_round << "; dense interior mean "
+       << 100 * r.dense.inner.mean_abs_rel_error << " %, max " << 100 * r.dense.inner.max_abs_rel_error << " %.\n";
     std::fprintf(stderr, "fig 5 done\n");
   }
   md << "\nTotal time " << now() - t_start << " s.\n";

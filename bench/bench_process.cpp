@@ -38,8 +38,11 @@ void calibration_figures(int seeds) {
       {"hollow_cone", 25, [](double u) { return (0.35 + u * u) * std::pow(1 - u * u, 2); }},
   };
   const DepositionModel zeta;
-  std::printf("1. calibration, 1 %% noise of the peak, h 40 mm; stripe and radial spot readings every 0.1 mm, spot grid every 1 mm\n");
-  std::printf("%-12s %-12s %10s %10s %9s %18s %10s %8s\n", "profile", "readings", "H err %pk", "Q err %", "gamma", "gamma range", "RMS %pk", "s");
+  std::printf(
+      "1. calibration, 1 %% noise of the peak, h 40 mm; stripe and radial spot readings every 0.1 mm, spot grid every "
+      "1 mm\n");
+  std::printf("%-12s %-12s %10s %10s %9s %18s %10s %8s\n", "profile", "readings", "H err %pk", "Q err %", "gamma",
+              "gamma range", "RMS %pk", "s");
   for (const Shape& sh : shapes)
     for (int kind = 0; kind < 3; ++kind) {
       double worst_h = 0, worst_q = 0, rms = 0, secs = 0;
@@ -66,10 +69,14 @@ void calibration_figures(int seeds) {
       char range[64];
       std::snprintf(range, sizeof range, "[%.1f, %.1f] (%.2f)", lo, hi, sh.gamma_deg);
       std::printf("%-12s %-12s %10.2f %10.2f %9.2f %18s %10.2f %8.3f\n", sh.name,
-                  kind == 0 ? "stripe" : kind == 1 ? "spot radial" : "spot grid", 100 * worst_h, 100 * worst_q, g, range,
-                  100 * rms, secs / seeds);
+                  kind == 0   ? "stripe"
+                  : kind == 1 ? "spot radial"
+                              : "spot grid",
+                  100 * worst_h, 100 * worst_q, g, range, 100 * rms, secs / seeds);
     }
-  std::printf("   (worst over %d seeds; gamma: mean of the fits, range: union of the 95 %% ranges, truth in brackets)\n\n", seeds);
+  std::printf(
+      "   (worst over %d seeds; gamma: mean of the fits, range: union of the 95 %% ranges, truth in brackets)\n\n",
+      seeds);
 }
 
 void mask_figures(double rim_on, int levels) {
@@ -81,7 +88,9 @@ void mask_figures(double rim_on, int levels) {
   base.tolerance_pct = 5;
   if (levels > 0) base.levels = levels;
   const PlanResult u = plan(plain, base);
-  std::printf("2. door skin 240 x 160 mm, bowed (R 1.5 m), handle pocket 80 x 36 mm, 8 mm deep, masked; mask tolerance 20 um\n");
+  std::printf(
+      "2. door skin 240 x 160 mm, bowed (R 1.5 m), handle pocket 80 x 36 mm, 8 mm deep, masked; mask tolerance 20 "
+      "um\n");
   // Without the rim row (rim_spacing 0: the objective sees the Turk samples only) and with it
   // (the default): the dense set is what judges the rim.
   for (double rim : {0.0, rim_on}) {
@@ -90,17 +99,21 @@ void mask_figures(double rim_on, int levels) {
     const auto t0 = std::chrono::steady_clock::now();
     const PlanResult r = plan(door, o);
     const double secs = seconds_since(t0);
-    std::printf("   rim row %s: %d masked samples on the rim, %.2f mm apart\n", rim > 0 ? "on" : "off", r.mask_rim_samples,
-                rim * o.sample_spacing_mm);
+    std::printf("   rim row %s: %d masked samples on the rim, %.2f mm apart\n", rim > 0 ? "on" : "off",
+                r.mask_rim_samples, rim * o.sample_spacing_mm);
     for (const auto* e : {&r.samples, &r.dense}) {
       const char* set = e == &r.samples ? "samples" : "dense";
-      std::printf("   %-7s pocket: %d points, deposit mean %.2f um, p95 %.2f um, max %.2f um, share above tolerance %.2f %%\n", set,
-                  e->mask.points, e->mask.mean_um, e->mask.p95_um, e->mask.max_um, 100 * e->mask.above_tolerance);
-      std::printf("   %-7s beyond the ramp band (%.1f mm from the rim): mean %.3f %%, max %.3f %% (%d points); all coated: mean %.3f %%, max %.2f %%\n",
-                  set, o.mask_band_mm(), 100 * e->beyond_mask_band.mean_abs_rel_error, 100 * e->beyond_mask_band.max_abs_rel_error,
-                  e->beyond_mask_band.count, 100 * e->all.mean_abs_rel_error, 100 * e->all.max_abs_rel_error);
-      std::printf("   %-7s within +-5 %%: %.1f %% of the coated area, above %.1f %%, below %.1f %%\n", set, 100 * e->band.inside,
-                  100 * e->band.above, 100 * e->band.below);
+      std::printf(
+          "   %-7s pocket: %d points, deposit mean %.2f um, p95 %.2f um, max %.2f um, share above tolerance %.2f %%\n",
+          set, e->mask.points, e->mask.mean_um, e->mask.p95_um, e->mask.max_um, 100 * e->mask.above_tolerance);
+      std::printf(
+          "   %-7s beyond the ramp band (%.1f mm from the rim): mean %.3f %%, max %.3f %% (%d points); all coated: "
+          "mean %.3f %%, max %.2f %%\n",
+          set, o.mask_band_mm(), 100 * e->beyond_mask_band.mean_abs_rel_error,
+          100 * e->beyond_mask_band.max_abs_rel_error, e->beyond_mask_band.count, 100 * e->all.mean_abs_rel_error,
+          100 * e->all.max_abs_rel_error);
+      std::printf("   %-7s within +-5 %%: %.1f %% of the coated area, above %.1f %%, below %.1f %%\n", set,
+                  100 * e->band.inside, 100 * e->band.above, 100 * e->band.below);
     }
     std::printf("   guns removed from the pocket %d; masked plan %.1f s\n", r.guns_on_mask, secs);
   }
@@ -129,14 +142,15 @@ void keep_out_figures() {
     Index inside = 0, through = 0;
     for (Index j = 0; j < r.guns.size(); ++j) {
       inside += box.contains(g.row(j).transpose());
-      through += box.entry(r.guns.base.row(j).transpose(), r.guns.direction.row(j).transpose(), r.guns.distance_mm[j]) <=
-                 r.guns.distance_mm[j];
+      through += box.entry(r.guns.base.row(j).transpose(), r.guns.direction.row(j).transpose(),
+                           r.guns.distance_mm[j]) <= r.guns.distance_mm[j];
     }
     const AdmissibilitySummary& a = r.admissibility.back();
-    std::printf("3. plate 150 x 150 mm, fixture box 50 x 40 mm from 20 to 80 mm over it, %s: %d guns, %d inside the box, %d "
-                "reaching through it; finest level dropped %d, re-aimed %d; dense mean %.3f %%, max %.2f %%\n",
-                with ? "--keep-out" : "no keep-out", r.guns.size(), inside, through, a.dropped, a.reaimed,
-                100 * r.dense.all.mean_abs_rel_error, 100 * r.dense.all.max_abs_rel_error);
+    std::printf(
+        "3. plate 150 x 150 mm, fixture box 50 x 40 mm from 20 to 80 mm over it, %s: %d guns, %d inside the box, %d "
+        "reaching through it; finest level dropped %d, re-aimed %d; dense mean %.3f %%, max %.2f %%\n",
+        with ? "--keep-out" : "no keep-out", r.guns.size(), inside, through, a.dropped, a.reaimed,
+        100 * r.dense.all.mean_abs_rel_error, 100 * r.dense.all.max_abs_rel_error);
   }
 }
 

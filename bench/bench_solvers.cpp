@@ -55,8 +55,10 @@ Run run(const Mesh& mesh, SolverKind kind, int max_it, double tol, double z_ref)
 int main(int argc, char** argv) {
   std::string csv, shapes = "plane,saddle,cylinder,sphere,interior-cylinder,interior-sphere,bpillar";
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--shapes") && i + 1 < argc) shapes = argv[++i];
-    else csv = argv[i];
+    if (!std::strcmp(argv[i], "--shapes") && i + 1 < argc)
+      shapes = argv[++i];
+    else
+      csv = argv[i];
   }
   std::ofstream out;
   if (!csv.empty()) {
@@ -64,7 +66,9 @@ int main(int argc, char** argv) {
     out << "shape,solver,z,z_over_reference,iterations_per_level,termination,seconds,seconds_to_within_10pct,"
            "dense_interior_mean,dense_interior_max\n";
   }
-  std::printf("| shape | solver | Z (finest level) | Z / reference | iterations per level | stopped | time (s) | time to within 10 %% (s) | dense interior mean / max (%%) |\n");
+  std::printf(
+      "| shape | solver | Z (finest level) | Z / reference | iterations per level | stopped | time (s) | time to "
+      "within 10 %% (s) | dense interior mean / max (%%) |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
   std::stringstream list(shapes);
   for (std::string name; std::getline(list, name, ',');) {
@@ -76,11 +80,13 @@ int main(int argc, char** argv) {
                                    {"lbfgsb (default)", lbfgsb},
                                    {"descent (paper, SPEC §4)", descent}}) {
       const std::string ttr = r.time_to_ref >= 0 ? std::to_string(r.time_to_ref).substr(0, 6) : "never";
-      std::printf("| %s | %s | %.4e | %.3f | %s | %s | %.1f | %s | %.3f / %.3f |\n", name.c_str(), label, r.z, r.z / ref.z,
-                  r.iterations.c_str(), r.termination.c_str(), r.seconds, ttr.c_str(), 100 * r.dense_mean, 100 * r.dense_max);
+      std::printf("| %s | %s | %.4e | %.3f | %s | %s | %.1f | %s | %.3f / %.3f |\n", name.c_str(), label, r.z,
+                  r.z / ref.z, r.iterations.c_str(), r.termination.c_str(), r.seconds, ttr.c_str(), 100 * r.dense_mean,
+                  100 * r.dense_max);
       std::fflush(stdout);
-      if (out) out << name << ',' << label << ',' << r.z << ',' << r.z / ref.z << ',' << r.iterations << ',' << r.termination << ','
-                   << r.seconds << ',' << r.time_to_ref << ',' << r.dense_mean << ',' << r.dense_max << '\n';
+      if (out)
+        out << name << ',' << label << ',' << r.z << ',' << r.z / ref.z << ',' << r.iterations << ',' << r.termination
+            << ',' << r.seconds << ',' << r.time_to_ref << ',' << r.dense_mean << ',' << r.dense_max << '\n';
     }
   }
   return 0;

@@ -12,8 +12,8 @@
 #include <sys/resource.h>
 
 #include <algorithm>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -59,7 +59,8 @@ std::int64_t missing(const PairSet& a, const PairSet& b, const SurfacePoints& sa
   for (Index j = 0; j < a.num_guns(); ++j) {
     out.clear();
     std::set_difference(a.samples.begin() + a.offsets[j], a.samples.begin() + a.offsets[j + 1],
-                        b.samples.begin() + b.offsets[j], b.samples.begin() + b.offsets[j + 1], std::back_inserter(out));
+                        b.samples.begin() + b.offsets[j], b.samples.begin() + b.offsets[j + 1],
+                        std::back_inserter(out));
     n += static_cast<std::int64_t>(out.size());
     for (Index i : out) {
       const Eigen::Vector3d r = samples.position.row(i) - g.row(j);
@@ -77,13 +78,19 @@ int main(int argc, char** argv) {
   EglOptions egl_options;
   int repeat = 3;
   for (int k = 1; k + 1 < argc; k += 2) {
-    if (!std::strcmp(argv[k], "--strip")) strip_mm = std::atof(argv[k + 1]);
-    else if (!std::strcmp(argv[k], "--tile")) egl_options.tile_px = std::atoi(argv[k + 1]);
-    else if (!std::strcmp(argv[k], "--atlas")) egl_options.atlas_px = std::atoi(argv[k + 1]);
-    else if (!std::strcmp(argv[k], "--repeat")) repeat = std::max(1, std::atoi(argv[k + 1]));
-    else if (!std::strcmp(argv[k], "--contexts")) egl_options.threads = std::atoi(argv[k + 1]);
+    if (!std::strcmp(argv[k], "--strip"))
+      strip_mm = std::atof(argv[k + 1]);
+    else if (!std::strcmp(argv[k], "--tile"))
+      egl_options.tile_px = std::atoi(argv[k + 1]);
+    else if (!std::strcmp(argv[k], "--atlas"))
+      egl_options.atlas_px = std::atoi(argv[k + 1]);
+    else if (!std::strcmp(argv[k], "--repeat"))
+      repeat = std::max(1, std::atoi(argv[k + 1]));
+    else if (!std::strcmp(argv[k], "--contexts"))
+      egl_options.threads = std::atoi(argv[k + 1]);
     else {
-      std::fprintf(stderr, "usage: bench_visibility [--strip MM] [--tile PX] [--atlas PX] [--contexts N] [--repeat N]\n");
+      std::fprintf(stderr,
+                   "usage: bench_visibility [--strip MM] [--tile PX] [--atlas PX] [--contexts N] [--repeat N]\n");
       return 2;
     }
   }
@@ -101,8 +108,9 @@ int main(int argc, char** argv) {
   const Points dir = interpolate_directions(surface, base);
   const Eigen::VectorXd d = Eigen::VectorXd::Constant(base.size(), 48.75);
   const Index guns = static_cast<Index>(base.size());
-  std::printf("bpillar: %d triangles, %d samples (4.2 mm), %d guns (4.7 mm, strip %.2f mm), d = 48.75 mm; set-up %.1f s\n",
-              mesh.num_faces(), samples.size(), guns, strip_mm, since(t0));
+  std::printf(
+      "bpillar: %d triangles, %d samples (4.2 mm), %d guns (4.7 mm, strip %.2f mm), d = 48.75 mm; set-up %.1f s\n",
+      mesh.num_faces(), samples.size(), guns, strip_mm, since(t0));
 
   if (std::FILE* f = std::fopen("/proc/loadavg", "r")) {
     char load[128] = {};
@@ -111,9 +119,10 @@ int main(int argc, char** argv) {
   }
   const char* lp = std::getenv("LP_NUM_THREADS");
   const unsigned cores = std::thread::hardware_concurrency();
-  std::printf("threads: OpenMP (candidates, Embree) %d; llvmpipe LP_NUM_THREADS=%s -> %s rasteriser threads; %u cores\n",
-              omp_get_max_threads(), lp ? lp : "(unset)",
-              lp ? lp : ("default " + std::to_string(std::min(cores, 16u))).c_str(), cores);
+  std::printf(
+      "threads: OpenMP (candidates, Embree) %d; llvmpipe LP_NUM_THREADS=%s -> %s rasteriser threads; %u cores\n",
+      omp_get_max_threads(), lp ? lp : "(unset)", lp ? lp : ("default " + std::to_string(std::min(cores, 16u))).c_str(),
+      cores);
 
   const VisibilityOptions opt;
   const SampleIndex index(samples.position, samples.normal);
@@ -151,23 +160,25 @@ int main(int argc, char** argv) {
     pg = compute_visibility(index, base.position, dir, d, opt, *egl, &sg);
     const double cpu = cpu_seconds() - cpu0;
     const EglStats st = egl_last_stats(*egl);
-    std::printf("  egl run %d: %.3f s wall, %.3f s CPU (cull %.3f, submit %.3f, wait %.3f, decide %.3f, refine %.3f); peak RSS "
-                "%.0f MiB\n",
-                r + 1, sg.occlusion_seconds, cpu, st.cull_seconds, st.submit_seconds, st.wait_seconds, st.decide_seconds,
-                st.refine_seconds, peak_rss_mib());
+    std::printf(
+        "  egl run %d: %.3f s wall, %.3f s CPU (cull %.3f, submit %.3f, wait %.3f, decide %.3f, refine %.3f); peak RSS "
+        "%.0f MiB\n",
+        r + 1, sg.occlusion_seconds, cpu, st.cull_seconds, st.submit_seconds, st.wait_seconds, st.decide_seconds,
+        st.refine_seconds, peak_rss_mib());
     if (sg.occlusion_seconds < best_egl) {
       best_egl = sg.occlusion_seconds;
       best_stats = st;
     }
   }
   const EglStats& st = best_stats;
-  std::printf("egl occlusion: %lld visible in %.3f s = %.0f guns/s; %lld views in %lld batches, %.0f triangles a view, "
-              "%lld pairs rendered, %lld refined exactly (%.3f %%), %lld outside views, %.1f thin faces a view\n",
-              static_cast<long long>(sg.visible), best_egl, guns / best_egl, static_cast<long long>(st.views),
-              static_cast<long long>(st.batches), st.views ? double(st.triangles_drawn) / double(st.views) : 0.0,
-              static_cast<long long>(st.pairs_rendered), static_cast<long long>(st.pairs_refined),
-              st.pairs_rendered ? 100.0 * double(st.pairs_refined) / double(st.pairs_rendered) : 0.0,
-              static_cast<long long>(st.pairs_outside_view), st.views ? double(st.thin_faces) / double(st.views) : 0.0);
+  std::printf(
+      "egl occlusion: %lld visible in %.3f s = %.0f guns/s; %lld views in %lld batches, %.0f triangles a view, "
+      "%lld pairs rendered, %lld refined exactly (%.3f %%), %lld outside views, %.1f thin faces a view\n",
+      static_cast<long long>(sg.visible), best_egl, guns / best_egl, static_cast<long long>(st.views),
+      static_cast<long long>(st.batches), st.views ? double(st.triangles_drawn) / double(st.views) : 0.0,
+      static_cast<long long>(st.pairs_rendered), static_cast<long long>(st.pairs_refined),
+      st.pairs_rendered ? 100.0 * double(st.pairs_refined) / double(st.pairs_rendered) : 0.0,
+      static_cast<long long>(st.pairs_outside_view), st.views ? double(st.thin_faces) / double(st.views) : 0.0);
 
   const Points gpos = gun_positions(base.position, dir, d);
   const double cos_gamma = std::cos(opt.opening_angle_deg * 3.14159265358979323846 / 180);
@@ -175,14 +186,16 @@ int main(int argc, char** argv) {
   const std::int64_t embree_only = missing(pe, pg, samples, gpos, dir, cos_gamma, &weighted);
   const std::int64_t egl_only = missing(pg, pe, samples, gpos, dir, cos_gamma, &weighted);
   const std::int64_t occluded = se.candidates - se.visible;
-  std::printf("agreement: %.4f %% of candidate pairs (%lld only Embree-visible, %lld only EGL-visible); %.4f %% of the "
-              "%lld Embree-occluded pairs occluded in EGL\n",
-              100.0 * (1 - double(embree_only + egl_only) / double(std::max<std::int64_t>(1, se.candidates))),
-              static_cast<long long>(embree_only), static_cast<long long>(egl_only),
-              100.0 * (1 - double(egl_only) / double(std::max<std::int64_t>(1, occluded))), static_cast<long long>(occluded));
-  std::printf("  of the %lld disagreeing pairs, %lld face the gun inside its cone at d = 48.75 mm (the rest carry no "
-              "spray now: back-facing or outside the current cone)\n",
-              static_cast<long long>(embree_only + egl_only), static_cast<long long>(weighted));
+  std::printf(
+      "agreement: %.4f %% of candidate pairs (%lld only Embree-visible, %lld only EGL-visible); %.4f %% of the "
+      "%lld Embree-occluded pairs occluded in EGL\n",
+      100.0 * (1 - double(embree_only + egl_only) / double(std::max<std::int64_t>(1, se.candidates))),
+      static_cast<long long>(embree_only), static_cast<long long>(egl_only),
+      100.0 * (1 - double(egl_only) / double(std::max<std::int64_t>(1, occluded))), static_cast<long long>(occluded));
+  std::printf(
+      "  of the %lld disagreeing pairs, %lld face the gun inside its cone at d = 48.75 mm (the rest carry no "
+      "spray now: back-facing or outside the current cone)\n",
+      static_cast<long long>(embree_only + egl_only), static_cast<long long>(weighted));
   // Thickness from either pair set, every gun spraying 0.4 s (about the paper's mean time).
   const GunState state{base.position, dir, d, Eigen::VectorXd::Constant(guns, 0.4)};
   const DepositionModel model;
@@ -195,11 +208,13 @@ int main(int argc, char** argv) {
     close += rel < 0.01;
     worst = std::max(worst, rel);
   }
-  std::printf("thickness (t = 0.4 s, d = 48.75 mm): EGL within 1 %% of Embree at %.3f %% of %d samples, worst %.2f %%\n",
-              100.0 * close / double(te.size()), static_cast<int>(te.size()), 100 * worst);
-  std::printf("paper (ATI Radeon X800 XL, 2009): 14,612 guns in 32 s = %.0f guns/s; here: candidates + EGL %.2f s "
-              "(%.0fx), candidates + Embree %.2f s (%.0fx)\n",
-              14612 / 32.0, best_cand + best_egl, 32.0 / (best_cand + best_egl) * guns / 14612.0, best_cand + best_embree,
-              32.0 / (best_cand + best_embree) * guns / 14612.0);
+  std::printf(
+      "thickness (t = 0.4 s, d = 48.75 mm): EGL within 1 %% of Embree at %.3f %% of %d samples, worst %.2f %%\n",
+      100.0 * close / double(te.size()), static_cast<int>(te.size()), 100 * worst);
+  std::printf(
+      "paper (ATI Radeon X800 XL, 2009): 14,612 guns in 32 s = %.0f guns/s; here: candidates + EGL %.2f s "
+      "(%.0fx), candidates + Embree %.2f s (%.0fx)\n",
+      14612 / 32.0, best_cand + best_egl, 32.0 / (best_cand + best_egl) * guns / 14612.0, best_cand + best_embree,
+      32.0 / (best_cand + best_embree) * guns / 14612.0);
   return 0;
 }

@@ -19,9 +19,12 @@ using namespace sprayplan;
 int main(int argc, char** argv) {
   double sample_spacing = 4.2, gun_spacing = 4.7, edge = 2.5;
   for (int k = 1; k + 1 < argc; k += 2) {
-    if (!std::strcmp(argv[k], "--sample-spacing")) sample_spacing = std::atof(argv[k + 1]);
-    else if (!std::strcmp(argv[k], "--gun-spacing")) gun_spacing = std::atof(argv[k + 1]);
-    else if (!std::strcmp(argv[k], "--edge")) edge = std::atof(argv[k + 1]);
+    if (!std::strcmp(argv[k], "--sample-spacing"))
+      sample_spacing = std::atof(argv[k + 1]);
+    else if (!std::strcmp(argv[k], "--gun-spacing"))
+      gun_spacing = std::atof(argv[k + 1]);
+    else if (!std::strcmp(argv[k], "--edge"))
+      edge = std::atof(argv[k + 1]);
     else {
       std::fprintf(stderr, "usage: bench_visibility_agreement [--sample-spacing MM] [--gun-spacing MM] [--edge MM]\n");
       return 2;
@@ -46,11 +49,12 @@ int main(int argc, char** argv) {
     total.egl_only += a.egl_only;
     total.oracle_with_egl += a.oracle_with_egl;
   }
-  std::printf("all parts: %lld candidates, %lld Embree-occluded; %lld disagree (the exact test sides with EGL in %lld): "
-              "pairs %.4f %%, occluded %.4f %%\n",
-              static_cast<long long>(total.candidates), static_cast<long long>(total.embree_occluded()),
-              static_cast<long long>(total.embree_only + total.egl_only), static_cast<long long>(total.oracle_with_egl),
-              100.0 * (1 - double(total.embree_only + total.egl_only) / double(std::max<std::int64_t>(1, total.candidates))),
-              100.0 * (1 - double(total.egl_only) / double(std::max<std::int64_t>(1, total.embree_occluded()))));
+  std::printf(
+      "all parts: %lld candidates, %lld Embree-occluded; %lld disagree (the exact test sides with EGL in %lld): "
+      "pairs %.4f %%, occluded %.4f %%\n",
+      static_cast<long long>(total.candidates), static_cast<long long>(total.embree_occluded()),
+      static_cast<long long>(total.embree_only + total.egl_only), static_cast<long long>(total.oracle_with_egl),
+      100.0 * (1 - double(total.embree_only + total.egl_only) / double(std::max<std::int64_t>(1, total.candidates))),
+      100.0 * (1 - double(total.egl_only) / double(std::max<std::int64_t>(1, total.embree_occluded()))));
   return 0;
 }

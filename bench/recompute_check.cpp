@@ -322,7 +322,8 @@ double influence(const Vector3d& p, const Vector3d& m, const Vector3d& g, const 
   const double theta = std::acos(std::clamp(cos_theta, -1.0, 1.0)) * kDeg;
   if (theta > model.gamma_deg || cos_imp <= 0) return 0;
   const double imp = std::acos(std::min(1.0, cos_imp)) * kDeg;
-  return cos_imp * lookup(model.theta_deg, model.h_per_sr, theta) * lookup(model.impact_deg, model.zeta, imp) / (rho * rho);
+  return cos_imp * lookup(model.theta_deg, model.h_per_sr, theta) * lookup(model.impact_deg, model.zeta, imp) /
+         (rho * rho);
 }
 
 // The thickness at p (normal m) from every gun, and whether some gun reaches p: from where it
@@ -351,9 +352,12 @@ Point deposit(const Vector3d& p, const Vector3d& m, const std::vector<Gun>& guns
     const double a = q.dot(g.dir), rho = (q - a * g.dir).norm();
     double lo = std::max(g.lo_mm, a + rho / tan_gamma), hi = g.hi_mm;
     const double nm = g.dir.dot(m), qm = q.dot(m);  // facing: d·nm > qm
-    if (nm > 0) lo = std::max(lo, qm / nm);
-    else if (nm < 0) hi = std::min(hi, qm / nm);
-    else if (qm >= 0) continue;
+    if (nm > 0)
+      lo = std::max(lo, qm / nm);
+    else if (nm < 0)
+      hi = std::min(hi, qm / nm);
+    else if (qm >= 0)
+      continue;
     if (lo > hi) continue;
     if (model.min_reach > 0) {
       bool enough = false;
@@ -414,15 +418,24 @@ int run(int argc, char** argv) {
       if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
       return argv[++i];
     };
-    if (a == "--points") n_points = std::stol(value());
-    else if (a == "--seed") seed = std::stoull(value());
-    else if (a == "--unit-scale") unit_scale_override = std::stod(value());
-    else if (a == "--json") as_json = true;
-    else if (a == "--dump") dump = value();
-    else if (a == "--explain") explain = value();
-    else if (a == "-h" || a == "--help") return usage();
-    else if (!a.empty() && a[0] == '-') throw std::invalid_argument("unknown option " + a);
-    else pos.push_back(a);
+    if (a == "--points")
+      n_points = std::stol(value());
+    else if (a == "--seed")
+      seed = std::stoull(value());
+    else if (a == "--unit-scale")
+      unit_scale_override = std::stod(value());
+    else if (a == "--json")
+      as_json = true;
+    else if (a == "--dump")
+      dump = value();
+    else if (a == "--explain")
+      explain = value();
+    else if (a == "-h" || a == "--help")
+      return usage();
+    else if (!a.empty() && a[0] == '-')
+      throw std::invalid_argument("unknown option " + a);
+    else
+      pos.push_back(a);
   }
   if (pos.size() != 2 || n_points < 0) return usage();
   const std::string mesh_path = pos[0], dir = pos[1];
@@ -479,7 +492,8 @@ int run(int argc, char** argv) {
         ++edges[{std::min(a, b), std::max(a, b)}];
       }
     for (const auto& [e, count] : edges)
-      if (count == 1) boundary.emplace_back(mesh.vertices.row(e.first).transpose(), mesh.vertices.row(e.second).transpose());
+      if (count == 1)
+        boundary.emplace_back(mesh.vertices.row(e.first).transpose(), mesh.vertices.row(e.second).transpose());
   }
 
   const json& dep = rep.at("deposition");
@@ -493,13 +507,15 @@ int run(int argc, char** argv) {
   model.zeta = dep.at("efficiency").at("zeta").get<std::vector<double>>();
   const double d_min = par.at("distance_min_mm"), d_max = par.at("distance_max_mm");
   // The reach rule of report.json: a share of f straight below a gun at mid distance.
-  model.min_reach = par.value("min_reach_pct", 0.0) / 100 *
-                    influence(Vector3d::Zero(), Vector3d::UnitZ(), Vector3d(0, 0, 0.5 * (d_min + d_max)), -Vector3d::UnitZ(), model);
+  model.min_reach =
+      par.value("min_reach_pct", 0.0) / 100 *
+      influence(Vector3d::Zero(), Vector3d::UnitZ(), Vector3d(0, 0, 0.5 * (d_min + d_max)), -Vector3d::UnitZ(), model);
   const double footprint = 0.5 * (d_min + d_max) * std::tan(model.gamma_deg / kDeg);
   const bool has_clearance = par.contains("clearance_mm") && par["clearance_mm"].is_number();
   const double clearance = has_clearance ? par["clearance_mm"].get<double>() : 0.0;
 
-  const Csv gcsv = read_csv(dir + "/guns.csv", {"base_x", "base_y", "base_z", "dir_x", "dir_y", "dir_z", "distance_mm", "time_s"});
+  const Csv gcsv =
+      read_csv(dir + "/guns.csv", {"base_x", "base_y", "base_z", "dir_x", "dir_y", "dir_z", "distance_mm", "time_s"});
   const bool has_interval = gcsv.has("distance_lo_mm") && gcsv.has("distance_hi_mm");
   std::vector<Gun> guns;
   for (size_t j = 0; j < gcsv.rows.size(); ++j) {
@@ -525,7 +541,8 @@ int run(int argc, char** argv) {
     int epoch = 0;
     std::printf("point %.4f %.4f %.4f face %d normal %.4f %.4f %.4f\n", p.x(), p.y(), p.z(), near.front().second, m.x(),
                 m.y(), m.z());
-    std::printf("gun,base_x,base_y,base_z,dir_x,dir_y,dir_z,distance_mm,time_s,theta_deg,impact_deg,occluded,thickness_mm\n");
+    std::printf(
+        "gun,base_x,base_y,base_z,dir_x,dir_y,dir_z,distance_mm,time_s,theta_deg,impact_deg,occluded,thickness_mm\n");
     double total = 0;
     for (size_t j = 0; j < guns.size(); ++j) {
       const Gun& g = guns[j];
@@ -539,8 +556,9 @@ int run(int argc, char** argv) {
                                 : model.flow * g.time_s * cos_imp * lookup(model.theta_deg, model.h_per_sr, theta) *
                                       lookup(model.impact_deg, model.zeta, imp) / (rho * rho);
       total += a;
-      std::printf("%zu,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.3f,%.4f,%.3f,%.3f,%d,%.6f\n", j, g.base.x(), g.base.y(), g.base.z(),
-                  g.dir.x(), g.dir.y(), g.dir.z(), (g.pos - g.base).norm(), g.time_s, theta, imp, occluded, a);
+      std::printf("%zu,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.3f,%.4f,%.3f,%.3f,%d,%.6f\n", j, g.base.x(), g.base.y(),
+                  g.base.z(), g.dir.x(), g.dir.y(), g.dir.z(), (g.pos - g.base).norm(), g.time_s, theta, imp, occluded,
+                  a);
     }
     std::printf("total %.6f mm\n", total);
     return 0;
@@ -613,11 +631,13 @@ int run(int argc, char** argv) {
   };
   std::vector<Draw> draws;
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  const double constant_target = par.contains("target_mm") && par["target_mm"].is_number() ? par["target_mm"].get<double>() : 1.0;
+  const double constant_target =
+      par.contains("target_mm") && par["target_mm"].is_number() ? par["target_mm"].get<double>() : 1.0;
   for (long i = 0; i < n_points; ++i) {
     const double u = unit(rng) * cumulative.back();
-    const size_t f = std::min(static_cast<size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), u) - cumulative.begin()),
-                              tris.size() - 1);
+    const size_t f =
+        std::min(static_cast<size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), u) - cumulative.begin()),
+                 tris.size() - 1);
     double a = unit(rng), b = unit(rng);
     if (a + b > 1) a = 1 - a, b = 1 - b;
     const Triangle& t = tris[f];
@@ -698,67 +718,78 @@ int run(int argc, char** argv) {
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
 
-  json out = {
-      {"mesh", mesh_path},
-      {"dir", dir},
-      {"triangles", mesh.num_faces()},
-      {"area_mm2", total_area},
-      {"guns", guns.size()},
-      {"gun_interval_from", has_interval ? "guns.csv" : "report.json parameters"},
-      {"flipped_faces", flipped},
-      {"grid_cell_mm", grid.cell_size()},
-      {"samples",
-       {{"count", n_samples},
-        {"max_abs_diff_over_target", max_diff},
-        {"differ_1e-6", differ},
-        {"normals_differ", normals_differ},
-        {"off_surface", off_surface},
-        {"unreachable", sample_unreachable},
-        {"reachable_disagree", has_reach_col ? json(reach_disagree) : json(nullptr)}}},
-      {"dense",
-       {{"points", draws.size()},
-        {"seed", seed},
-        {"all", all.to_json()},
-        {"reachable", reachable.to_json()},
-        {"interior_reachable", interior_reachable.to_json()},
-        {"interior_definition_mm", footprint},
-        {"unreachable_share", draws.empty() ? 0.0 : 1.0 - static_cast<double>(reachable.count) / std::max<double>(1.0, static_cast<double>(draws.size() - masked_points))}}},
-      {"masked",
-       {{"points", masked_points},
-        {"mean_um", masked_points ? masked_sum_um / masked_points : 0.0},
-        {"max_um", masked_max_um}}},
-      {"guns_check",
-       {{"crossing_part", crossing},
-        {"crossing_first_rows", crossing_ids},
-        {"within_clearance_first_rows", close_ids},
-        {"clearance_mm", has_clearance ? json(clearance) : json(nullptr)},
-        {"within_clearance", has_clearance ? json(too_close) : json(nullptr)}}},
-      {"seconds", seconds},
-      {"threads", threads}};
+  json out = {{"mesh", mesh_path},
+              {"dir", dir},
+              {"triangles", mesh.num_faces()},
+              {"area_mm2", total_area},
+              {"guns", guns.size()},
+              {"gun_interval_from", has_interval ? "guns.csv" : "report.json parameters"},
+              {"flipped_faces", flipped},
+              {"grid_cell_mm", grid.cell_size()},
+              {"samples",
+               {{"count", n_samples},
+                {"max_abs_diff_over_target", max_diff},
+                {"differ_1e-6", differ},
+                {"normals_differ", normals_differ},
+                {"off_surface", off_surface},
+                {"unreachable", sample_unreachable},
+                {"reachable_disagree", has_reach_col ? json(reach_disagree) : json(nullptr)}}},
+              {"dense",
+               {{"points", draws.size()},
+                {"seed", seed},
+                {"all", all.to_json()},
+                {"reachable", reachable.to_json()},
+                {"interior_reachable", interior_reachable.to_json()},
+                {"interior_definition_mm", footprint},
+                {"unreachable_share",
+                 draws.empty() ? 0.0
+                               : 1.0 - static_cast<double>(reachable.count) /
+                                           std::max<double>(1.0, static_cast<double>(draws.size() - masked_points))}}},
+              {"masked",
+               {{"points", masked_points},
+                {"mean_um", masked_points ? masked_sum_um / masked_points : 0.0},
+                {"max_um", masked_max_um}}},
+              {"guns_check",
+               {{"crossing_part", crossing},
+                {"crossing_first_rows", crossing_ids},
+                {"within_clearance_first_rows", close_ids},
+                {"clearance_mm", has_clearance ? json(clearance) : json(nullptr)},
+                {"within_clearance", has_clearance ? json(too_close) : json(nullptr)}}},
+              {"seconds", seconds},
+              {"threads", threads}};
   if (as_json) {
     std::printf("%s\n", out.dump(1).c_str());
     return 0;
   }
   std::printf("recompute_check: %s, %d triangles, %.0f mm², %zu guns (intervals from %s), %ld faces flipped\n",
-              mesh_path.c_str(), mesh.num_faces(), total_area, guns.size(),
-              has_interval ? "guns.csv" : "report.json", flipped);
-  std::printf("samples: %zu, max |program - recomputed| / target %.3g, %ld differ by > 1e-6\n", n_samples, max_diff, differ);
+              mesh_path.c_str(), mesh.num_faces(), total_area, guns.size(), has_interval ? "guns.csv" : "report.json",
+              flipped);
+  std::printf("samples: %zu, max |program - recomputed| / target %.3g, %ld differ by > 1e-6\n", n_samples, max_diff,
+              differ);
   std::printf("samples: normals differing from the mesh's %ld, off the surface %ld\n", normals_differ, off_surface);
   std::printf("samples: unreachable %ld", sample_unreachable);
   if (has_reach_col) std::printf(", reachable flag disagrees with samples.csv at %ld", reach_disagree);
   std::printf("\n");
   std::printf("dense: %zu points (seed %llu), all: mean %.3f %%, max %.3f %%\n", draws.size(), seed, 100 * all.mean,
               100 * all.max);
-  std::printf("dense: reachable: mean %.3f %%, max %.3f %%; interior reachable (> %.2f mm from the boundary): mean %.3f %%, max %.3f %%\n",
-              100 * reachable.mean, 100 * reachable.max, footprint, 100 * interior_reachable.mean, 100 * interior_reachable.max);
+  std::printf(
+      "dense: reachable: mean %.3f %%, max %.3f %%; interior reachable (> %.2f mm from the boundary): mean %.3f %%, "
+      "max %.3f %%\n",
+      100 * reachable.mean, 100 * reachable.max, footprint, 100 * interior_reachable.mean,
+      100 * interior_reachable.max);
   std::printf("dense: unreachable share %.3f %%\n",
-              draws.empty() ? 0.0 : 100 * (1.0 - static_cast<double>(reachable.count) / std::max<double>(1.0, static_cast<double>(draws.size() - masked_points))));
+              draws.empty()
+                  ? 0.0
+                  : 100 * (1.0 - static_cast<double>(reachable.count) /
+                                     std::max<double>(1.0, static_cast<double>(draws.size() - masked_points))));
   if (masked_points > 0)
-    std::printf("dense: masked %ld points, deposit mean %.3g um, max %.3g um\n", masked_points, masked_sum_um / masked_points,
-                masked_max_um);
+    std::printf("dense: masked %ld points, deposit mean %.3g um, max %.3g um\n", masked_points,
+                masked_sum_um / masked_points, masked_max_um);
   std::printf("guns: crossing the part %ld\n", crossing);
-  if (has_clearance) std::printf("guns: within the clearance (%.3g mm) of the mesh %ld\n", clearance, too_close);
-  else std::printf("guns: within the clearance: - (no parameters.clearance_mm)\n");
+  if (has_clearance)
+    std::printf("guns: within the clearance (%.3g mm) of the mesh %ld\n", clearance, too_close);
+  else
+    std::printf("guns: within the clearance: - (no parameters.clearance_mm)\n");
   std::printf("time: %.2f s on %d threads\n", seconds, threads);
   return 0;
 }

@@ -21,16 +21,20 @@ void add_calibrate_command(CLI::App& app, CalibrateArguments& a, CLI::App** comm
   c->add_option("--opening-angle", a.opening_angle_deg, "cone half-angle (degrees); default: fitted from the readings");
   c->add_option("--efficiency-csv", a.efficiency_csv,
                 "deposition efficiency table impact_deg,zeta the plans will use (the panel measures H times zeta)");
-  c->add_option("--degree", a.degree, "Bernstein degree of the profile (degree - 1 coefficients)")->capture_default_str();
+  c->add_option("--degree", a.degree, "Bernstein degree of the profile (degree - 1 coefficients)")
+      ->capture_default_str();
   c->add_option("-o,--output", a.out_dir, "output folder: profile.csv, calibration.json, calibration.svg")->required();
   *command = c;
 }
 
 int run_calibrate(const CalibrateArguments& a, const std::string& command_line) {
-  if (a.stripe.empty() == a.spot.empty()) throw usage_error("calibrate: give exactly one of --stripe FILE and --spot FILE");
+  if (a.stripe.empty() == a.spot.empty())
+    throw usage_error("calibrate: give exactly one of --stripe FILE and --spot FILE");
   const PanelKind kind = a.stripe.empty() ? PanelKind::kSpot : PanelKind::kStripe;
-  if (kind == PanelKind::kStripe && a.time_s != 0) throw usage_error("calibrate: --time belongs to --spot; a stripe takes --speed");
-  if (kind == PanelKind::kSpot && a.speed_mm_per_s != 0) throw usage_error("calibrate: --speed belongs to --stripe; a spot takes --time");
+  if (kind == PanelKind::kStripe && a.time_s != 0)
+    throw usage_error("calibrate: --time belongs to --spot; a stripe takes --speed");
+  if (kind == PanelKind::kSpot && a.speed_mm_per_s != 0)
+    throw usage_error("calibrate: --speed belongs to --stripe; a spot takes --time");
   CalibrationOptions o;
   o.distance_mm = a.distance_mm;
   o.speed_mm_per_s = a.speed_mm_per_s;
@@ -50,9 +54,10 @@ int run_calibrate(const CalibrateArguments& a, const std::string& command_line) 
   std::printf(
       "sprayplan: wrote %s/{profile.csv,calibration.json,calibration.svg}: Q %.4g mm³/s, opening angle %.3g deg "
       "%s[%.3g, %.3g]; residual RMS %.3g um (%.3g %%), max %.3g um (%.3g %%)\n",
-      a.out_dir.c_str(), fit.flow_rate_mm3_per_s, fit.opening_angle_deg, fit.opening_angle_fitted ? "fitted " : "given ",
-      fit.opening_angle_lo_deg, fit.opening_angle_hi_deg, 1e3 * fit.residual_rms_mm, 100 * fit.residual_rms_mm / fit.peak_mm,
-      1e3 * fit.residual_max_mm, 100 * fit.residual_max_mm / fit.peak_mm);
+      a.out_dir.c_str(), fit.flow_rate_mm3_per_s, fit.opening_angle_deg,
+      fit.opening_angle_fitted ? "fitted " : "given ", fit.opening_angle_lo_deg, fit.opening_angle_hi_deg,
+      1e3 * fit.residual_rms_mm, 100 * fit.residual_rms_mm / fit.peak_mm, 1e3 * fit.residual_max_mm,
+      100 * fit.residual_max_mm / fit.peak_mm);
   return 0;
 }
 
@@ -62,7 +67,8 @@ void apply_calibration(const std::string& path, DepositionOptions& d) {
   const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
   auto number = [&](const char* key) {
     if (!j.is_object() || !j.contains(key) || !j[key].is_number())
-      throw input_error("calibration '" + path + "': no number '" + key + "' (not a calibration.json of sprayplan calibrate)");
+      throw input_error("calibration '" + path + "': no number '" + key +
+                        "' (not a calibration.json of sprayplan calibrate)");
     return j[key].get<double>();
   };
   d.flow_rate_mm3_per_s = number("flow_rate_mm3_per_s");

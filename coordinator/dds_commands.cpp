@@ -28,7 +28,8 @@ void add_dds_options(CLI::App& app, int& domain, std::string& profile, std::stri
                  "Fast DDS XML profile file (default: the built-in localhost-only profile: UDPv4 on "
                  "127.0.0.1)");
   app.add_option("--security", security,
-                 "DDS-Security: this participant's folder from deploy/security/make-pki.sh (identity, CAs, governance, permissions); default: none");
+                 "DDS-Security: this participant's folder from deploy/security/make-pki.sh (identity, CAs, governance, "
+                 "permissions); default: none");
   app.add_option("--lease", lease, "liveliness lease (s): a worker that dies is noticed after about this long")
       ->capture_default_str();
 }
@@ -40,7 +41,8 @@ void add_worker_command(CLI::App& app, WorkerArguments& a, CLI::App** command) {
   add_dds_options(*w, a.domain, a.profile, a.security, a.lease_s);
   w->add_option("--id", a.id, "worker id, unique in the domain (default: host:pid)");
   w->add_option("--threads", a.threads, "OpenMP threads for the solves (0: all cores)")->capture_default_str();
-  w->add_option("--idle-exit", a.idle_exit_s, "leave after this many seconds without work (0: never)")->capture_default_str();
+  w->add_option("--idle-exit", a.idle_exit_s, "leave after this many seconds without work (0: never)")
+      ->capture_default_str();
   w->add_flag("-q,--quiet", a.quiet, "print nothing but errors");
   w->add_option("--log-level", a.log_level,
                 "error, warn (default), info (one line per patch taken, solved or failed, for a journal) or debug")
@@ -66,8 +68,8 @@ void add_coordinator_command(CLI::App& app, CoordinatorArguments& a, std::string
   c->add_option("--patch-timeout", a.patch_timeout_s, "reassign a patch silent this many seconds (0: never)")
       ->capture_default_str();
   c->add_option("--ack-timeout", a.ack_timeout_s,
-                 "a worker must take up an assignment within this many seconds, else the patch goes to another "
-                 "and that worker is passed over for the job")
+                "a worker must take up an assignment within this many seconds, else the patch goes to another "
+                "and that worker is passed over for the job")
       ->capture_default_str();
   c->add_option("--max-worker-lease", a.max_worker_lease_s,
                 "ignore workers whose liveliness lease is longer (s): bounds how long a dead worker goes unnoticed")

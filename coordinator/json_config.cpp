@@ -26,7 +26,8 @@ std::string excerpt(const nlohmann::json& x) {
 std::string printable(const std::string& text) {
   constexpr std::size_t kMax = 160;
   std::string out;
-  for (const char c : text.substr(0, kMax)) out += static_cast<unsigned char>(c) < ' ' || static_cast<unsigned char>(c) >= 127 ? '?' : c;
+  for (const char c : text.substr(0, kMax))
+    out += static_cast<unsigned char>(c) < ' ' || static_cast<unsigned char>(c) >= 127 ? '?' : c;
   return text.size() > kMax ? out + "..." : out;
 }
 
@@ -57,9 +58,9 @@ void apply_json_options(CLI::App& command, const std::string& text, const std::s
   nlohmann::json j;
   bool too_deep = false;
   const nlohmann::json::parser_callback_t limit_depth = [&too_deep](int depth, nlohmann::json::parse_event_t event,
-                                                                     nlohmann::json&) {
-    if (depth >= kMaxDepth && (event == nlohmann::json::parse_event_t::object_start ||
-                               event == nlohmann::json::parse_event_t::array_start)) {
+                                                                    nlohmann::json&) {
+    if (depth >= kMaxDepth &&
+        (event == nlohmann::json::parse_event_t::object_start || event == nlohmann::json::parse_event_t::array_start)) {
       too_deep = true;
       // Unwinds the parser at once: it builds nothing deeper.
       throw usage_error("too deep");

@@ -36,15 +36,19 @@ int max_threads() {
 
 void add_model_options(CLI::App& app, PlanArguments& a) {
   PlanOptions& p = a.plan;
-  app.add_option("--target", p.target_mm, "target thickness (mm) where the mesh has no per-vertex target_mm")->capture_default_str();
-  app.add_option("--sample-spacing", p.sample_spacing_mm, "sample spacing (mm): one sample per spacing²")->capture_default_str();
+  app.add_option("--target", p.target_mm, "target thickness (mm) where the mesh has no per-vertex target_mm")
+      ->capture_default_str();
+  app.add_option("--sample-spacing", p.sample_spacing_mm, "sample spacing (mm): one sample per spacing²")
+      ->capture_default_str();
   app.add_option("--distance-min", p.distance_min_mm, "smallest gun distance (mm)")->capture_default_str();
   app.add_option("--distance-max", p.distance_max_mm, "largest gun distance (mm)")->capture_default_str();
-  app.add_option("--opening-angle", p.deposition.opening_angle_deg, "spray cone half-angle γ (degrees)")->capture_default_str();
+  app.add_option("--opening-angle", p.deposition.opening_angle_deg, "spray cone half-angle γ (degrees)")
+      ->capture_default_str();
   app.add_option("--flow-rate", p.deposition.flow_rate_mm3_per_s, "volume flow rate Q (mm³/s)")->capture_default_str();
   app.add_option("--profile-csv", p.deposition.profile_csv, "spray profile table theta_deg,h (renormalised)");
   app.add_option("--efficiency-csv", p.deposition.efficiency_csv, "deposition efficiency table impact_deg,zeta");
-  app.add_option("--visibility", p.visibility, "visibility backend: embree (CPU ray casting) or egl (off-screen rendering)")
+  app.add_option("--visibility", p.visibility,
+                 "visibility backend: embree (CPU ray casting) or egl (off-screen rendering)")
       ->capture_default_str();
   app.add_option("--seed", p.seed, "random seed of the point distributions")->capture_default_str();
   app.add_flag("--flip", p.flip, "coat the other side (after closed solids are turned outward)");
@@ -83,8 +87,10 @@ void add_model_options(CLI::App& app, PlanArguments& a) {
   app.add_option("--units", p.units, "the file's length unit: mm, cm, m or in (--units m is --unit-scale 1000)")
       ->capture_default_str();
   app.add_option("--dense-factor", p.dense_factor,
-                 "the independent evaluation set is this many times denser in spacing (0: none)")->capture_default_str();
-  app.add_option("--turk-iterations", p.turk_iterations, "repulsion rounds of Turk's point distribution")->capture_default_str();
+                 "the independent evaluation set is this many times denser in spacing (0: none)")
+      ->capture_default_str();
+  app.add_option("--turk-iterations", p.turk_iterations, "repulsion rounds of Turk's point distribution")
+      ->capture_default_str();
   app.add_option("--threads", a.threads, "OpenMP threads (0: all cores)")->capture_default_str();
   app.add_flag("-q,--quiet", a.quiet, "no progress display");
   add_process_options(app, p, a.process);
@@ -99,14 +105,16 @@ void add_solver_options(CLI::App& app, PlanArguments& a) {
   app.add_option("--solver", a.solver, "lbfgsb (quasi-Newton with bounds), descent (the paper's), none (initial cover)")
       ->capture_default_str();
   app.add_option("--max-iterations", p.max_iterations, "iteration limit per solve (default: descent 500, lbfgsb 200)");
-  app.add_option("--wls-rounds", p.wls_rounds, "weighted least squares rounds on the finest level")->capture_default_str();
+  app.add_option("--wls-rounds", p.wls_rounds, "weighted least squares rounds on the finest level")
+      ->capture_default_str();
   app.add_option("--wls-iterations", p.wls_max_iterations, "iteration limit per weighted round")->capture_default_str();
   app.add_option("--wls-judge", p.wls_judge_factor,
                  "judge the weighted rounds on an independent point set of spacing sample-spacing / F; 0: at the "
                  "samples, as the paper")
       ->capture_default_str();
-  app.add_option("--relative-decrease", p.relative_decrease,
-                 "stop when Z fell by less than this (relative) over 10 iterations; default: descent 1e-7, lbfgsb 1e-5");
+  app.add_option(
+      "--relative-decrease", p.relative_decrease,
+      "stop when Z fell by less than this (relative) over 10 iterations; default: descent 1e-7, lbfgsb 1e-5");
   app.add_option("--extend-boundary", p.extend_boundary_mm,
                  "width (mm) of the virtual strip beyond the boundary that carries guns; 0: none; default: the "
                  "footprint radius");
@@ -115,7 +123,8 @@ void add_solver_options(CLI::App& app, PlanArguments& a) {
 void add_distribution_options(CLI::App& app, PlanArguments& a) {
   app.add_option("--workers", a.workers, "solve patches on this many in-process workers (no network, no DDS)");
   app.add_option("--patches", a.patches, "cut the workpiece into this many patches (default: one per worker)");
-  app.add_option("--overlap", a.overlap, "patch overlap in visibility hops (1: the guns that see a patch and the samples they see)")
+  app.add_option("--overlap", a.overlap,
+                 "patch overlap in visibility hops (1: the guns that see a patch and the samples they see)")
       ->capture_default_str();
   app.add_option("--global-iterations", a.global_iterations, "iterations of the final descent over all guns")
       ->capture_default_str();

@@ -12,10 +12,10 @@ namespace sprayplan::cli {
 struct PlanArguments {
   PlanOptions plan;
   std::string solver = "lbfgsb";
-  int threads = 0;  // 0: OpenMP's default (all cores)
-  int workers = 0;  // plan: in-process workers (0: a local run unless --patches > 1)
-  int patches = 0;  // plan: patches (0: as many as workers)
-  int overlap = 3;  // patch overlap in visibility hops
+  int threads = 0;             // 0: OpenMP's default (all cores)
+  int workers = 0;             // plan: in-process workers (0: a local run unless --patches > 1)
+  int patches = 0;             // plan: patches (0: as many as workers)
+  int overlap = 3;             // patch overlap in visibility hops
   int global_iterations = 20;  // the reconciling descent over all guns
   bool quiet = false;
   ProcessArguments process;

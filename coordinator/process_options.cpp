@@ -7,7 +7,8 @@ namespace sprayplan::cli {
 
 void add_process_options(CLI::App& app, PlanOptions& p, ProcessArguments& a) {
   // Marks, not values: whether Q and γ were given decides which source wins (finalise_process).
-  if (CLI::Option* q = app.get_option_no_throw("--flow-rate")) q->each([&a](const std::string&) { a.flow_rate_given = true; });
+  if (CLI::Option* q = app.get_option_no_throw("--flow-rate"))
+    q->each([&a](const std::string&) { a.flow_rate_given = true; });
   if (CLI::Option* g = app.get_option_no_throw("--opening-angle"))
     g->each([&a](const std::string&) { a.opening_angle_given = true; });
   app.add_option("--calibration", a.calibration,
@@ -33,8 +34,9 @@ void finalise_process(PlanOptions& p, const ProcessArguments& a) {
   const bool process = p.process.given() || p.process.solids_volume_fraction != 0 || p.process.transfer_efficiency != 1;
   if (!a.calibration.empty()) {
     if (a.flow_rate_given || a.opening_angle_given || !p.deposition.profile_csv.empty() || process)
-      throw usage_error("--calibration sets the profile, the opening angle and the flow rate: give none of --flow-rate, "
-                        "--opening-angle, --profile-csv, --feed-rate with it");
+      throw usage_error(
+          "--calibration sets the profile, the opening angle and the flow rate: give none of --flow-rate, "
+          "--opening-angle, --profile-csv, --feed-rate with it");
     apply_calibration(a.calibration, p.deposition);
     return;
   }
@@ -44,7 +46,8 @@ void finalise_process(PlanOptions& p, const ProcessArguments& a) {
   }
   if (a.flow_rate_given)
     throw usage_error("--flow-rate and --feed-rate/--solids/--transfer-efficiency both give Q: give one");
-  if (!p.process.given()) throw usage_error("--solids and --transfer-efficiency scale --feed-rate: give --feed-rate too");
+  if (!p.process.given())
+    throw usage_error("--solids and --transfer-efficiency scale --feed-rate: give --feed-rate too");
   if (p.process.solids_volume_fraction == 0)
     throw usage_error("--feed-rate needs --solids, the paint's volume solids as a fraction (0.45 for 45 %)");
   std::string why;

@@ -44,8 +44,9 @@ extern "C" void stop_service(int) { g_stop = true; }
 // client's process (threads, terminal), or were applied by the client (units: the mesh arrives
 // in mm).
 const std::set<std::string>& refused_keys() {
-  static const std::set<std::string> k{"profile-csv", "efficiency-csv", "calibration", "mask", "keep-out", "config",
-                                       "threads",     "quiet",          "units",       "unit-scale", "workers"};
+  static const std::set<std::string> k{"profile-csv", "efficiency-csv", "calibration", "mask",
+                                       "keep-out",    "config",         "threads",     "quiet",
+                                       "units",       "unit-scale",     "workers"};
   return k;
 }
 
@@ -53,7 +54,8 @@ void add_dds(CLI::App& c, int& domain, std::string& profile, std::string& securi
   c.add_option("--domain", domain, "DDS domain id (0-232)")->required();
   c.add_option("--profile", profile, "Fast DDS XML profile file (default: the built-in localhost-only profile)");
   c.add_option("--security", security,
-               "DDS-Security: this participant's folder from deploy/security/make-pki.sh (identity, CAs, governance, permissions); default: none");
+               "DDS-Security: this participant's folder from deploy/security/make-pki.sh (identity, CAs, governance, "
+               "permissions); default: none");
 }
 
 dist::DdsOptions dds_options(int domain, const std::string& profile, const std::string& security,
@@ -92,7 +94,8 @@ ParsedRequest parse_request(const JobRequest& r) {
   if (!j.is_object()) throw usage_error("options_json must be one JSON object of option names and values");
   for (auto it = j.begin(); it != j.end(); ++it)
     if (refused_keys().count(it.key()))
-      throw usage_error("option '" + it.key() + "' is not accepted in a job request (it names a file or concerns the client)");
+      throw usage_error("option '" + it.key() +
+                        "' is not accepted in a job request (it names a file or concerns the client)");
   CLI::App app{"job request", "request"};
   add_model_options(app, p.args);
   add_solver_options(app, p.args);
@@ -103,7 +106,8 @@ ParsedRequest parse_request(const JobRequest& r) {
   app.parse(none);
   apply_json_options(app, r.options_json.empty() ? std::string("{}") : r.options_json, "options_json");
   finalise(p.args);
-  if (p.args.plan.solver == SolverKind::kNone) throw usage_error("a service job needs a solver (lbfgsb or descent), not none");
+  if (p.args.plan.solver == SolverKind::kNone)
+    throw usage_error("a service job needs a solver (lbfgsb or descent), not none");
   if (r.workpiece.has_mask()) throw usage_error("masks are not supported in distributed runs yet");
   dist::CoordinatorOptions co;
   co.patches = std::max(1, p.args.patches);
@@ -119,8 +123,8 @@ class Service {
   explicit Service(const ServeArguments& a)
       : a_(a),
         journal_(a.state_dir),
-        endpoint_(dds_options(a.domain, a.profile, a.security, "sprayplan serve"), dist::ServiceEndpoint::Role::kService,
-                  a.keep_results) {
+        endpoint_(dds_options(a.domain, a.profile, a.security, "sprayplan serve"),
+                  dist::ServiceEndpoint::Role::kService, a.keep_results) {
     dist::DdsOptions t = dds_options(a.domain, a.profile, a.security, "sprayplan serve coordinator");
     t.lease_s = a.lease_s;
     t.max_worker_lease_s = a.max_worker_lease_s;
@@ -190,8 +194,9 @@ class Service {
     r.state = s;
     r.message = message;
     endpoint_.publish_result(r);
-    if (!a_.quiet) std::fprintf(stderr, "sprayplan: job %s %s%s%s\n", id.c_str(), service_state_name(s),
-                                message.empty() ? "" : ": ", message.c_str());
+    if (!a_.quiet)
+      std::fprintf(stderr, "sprayplan: job %s %s%s%s\n", id.c_str(), service_state_name(s), message.empty() ? "" : ": ",
+                   message.c_str());
   }
 
   /// The result of a finished job, from its folder (outputs and journal).
@@ -422,7 +427,8 @@ std::string default_job_id(const std::string& workpiece) {
 
 /// The options given on the submit command line, as a request's options_json.
 std::string given_options(CLI::App& command) {
-  static const std::set<std::string> own{"domain", "profile", "security", "output", "wait", "timeout", "job-id", "help"};
+  static const std::set<std::string> own{"domain", "profile", "security", "output",
+                                         "wait",   "timeout", "job-id",   "help"};
   json j = json::object();
   for (const CLI::Option* opt : command.get_options()) {
     if (opt->count() == 0 || opt->get_lnames().empty()) continue;
@@ -431,8 +437,10 @@ std::string given_options(CLI::App& command) {
     if (refused_keys().count(key))
       throw usage_error("--" + key + " names a file on this machine: a job request carries no files");
     const std::vector<std::string>& res = opt->results();
-    if (res.size() == 1) j[key] = res.front();
-    else j[key] = res;
+    if (res.size() == 1)
+      j[key] = res.front();
+    else
+      j[key] = res;
   }
   return j.dump();
 }
@@ -461,7 +469,8 @@ ServiceCommands add_service_commands(CLI::App& app, ServeArguments& s, SubmitArg
   serve->add_flag("-q,--quiet", s.quiet, "print nothing but errors");
   out.serve = serve;
 
-  CLI::App* submit = app.add_subcommand("submit", "send a job to `sprayplan serve` and (with --wait) write its outputs");
+  CLI::App* submit =
+      app.add_subcommand("submit", "send a job to `sprayplan serve` and (with --wait) write its outputs");
   submit->add_option("workpiece", u.workpiece, "mesh file")->required();
   submit->add_option("-o,--output", u.out_dir, "output folder (guns.csv and report.json)")->required();
   add_dds(*submit, u.domain, u.profile, u.security);
@@ -517,14 +526,16 @@ int run_submit(SubmitArguments& a, CLI::App& command) {
   // A request carries no mask (distributed runs do not support masks yet): refuse rather than
   // plan the masked surface as if it were to be coated.
   if (r.workpiece.has_mask())
-    throw usage_error("masks (a PLY 'mask' property) are not supported in distributed runs yet: plan without the service");
+    throw usage_error(
+        "masks (a PLY 'mask' property) are not supported in distributed runs yet: plan without the service");
   if (!a.plan.quiet)
     for (const std::string& w : report.warnings) std::fprintf(stderr, "sprayplan: warning: %s\n", w.c_str());
   r.options_json = options;
   char host[256] = {0};
   gethostname(host, sizeof host - 1);
   r.client = std::string("sprayplan submit on ") + host + ":" + std::to_string(getpid());
-  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, a.security, "sprayplan submit"), dist::ServiceEndpoint::Role::kClient);
+  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, a.security, "sprayplan submit"),
+                           dist::ServiceEndpoint::Role::kClient);
   ep.publish_request(r);
   const double limit = a.timeout_s > 0 ? a.timeout_s : a.wait ? 0 : 30;
   const auto t0 = Clock::now();
@@ -540,12 +551,15 @@ int run_submit(SubmitArguments& a, CLI::App& command) {
         return 0;
       }
       char line[512];
-      std::snprintf(line, sizeof line, "job %s: %s %s, patches %d/%d%s", r.job_id.c_str(), service_state_name(p.state),
-                    p.phase.c_str(), p.patches_done, p.patches_total,
-                    p.eta_s >= 0 ? (", about " + std::to_string(static_cast<int>(p.eta_s + 0.5)) + " s left").c_str() : "");
+      std::snprintf(
+          line, sizeof line, "job %s: %s %s, patches %d/%d%s", r.job_id.c_str(), service_state_name(p.state),
+          p.phase.c_str(), p.patches_done, p.patches_total,
+          p.eta_s >= 0 ? (", about " + std::to_string(static_cast<int>(p.eta_s + 0.5)) + " s left").c_str() : "");
       if (!a.plan.quiet && line != last_line) {
-        if (tty) std::fprintf(stderr, "\r\033[K%s", line);
-        else std::fprintf(stderr, "%s\n", line);
+        if (tty)
+          std::fprintf(stderr, "\r\033[K%s", line);
+        else
+          std::fprintf(stderr, "%s\n", line);
         last_line = line;
       }
       if (dist::is_final(p.state)) {
@@ -557,10 +571,11 @@ int run_submit(SubmitArguments& a, CLI::App& command) {
         }
         if (res->state == ServiceState::kSucceeded) {
           write_result_texts(a.out_dir, res->guns_csv, res->report_json);
-          std::printf("sprayplan: wrote %s/{guns.csv,report.json}: job %s, %ld guns, %ld samples; reachable interior "
-                      "mean %.3f %%, max %.3f %%; %.2f s\n",
-                      a.out_dir.c_str(), r.job_id.c_str(), res->guns, res->samples,
-                      100 * res->interior_mean_abs_rel_error, 100 * res->interior_max_abs_rel_error, res->seconds);
+          std::printf(
+              "sprayplan: wrote %s/{guns.csv,report.json}: job %s, %ld guns, %ld samples; reachable interior "
+              "mean %.3f %%, max %.3f %%; %.2f s\n",
+              a.out_dir.c_str(), r.job_id.c_str(), res->guns, res->samples, 100 * res->interior_mean_abs_rel_error,
+              100 * res->interior_max_abs_rel_error, res->seconds);
           return 0;
         }
         const std::string msg = "job " + r.job_id + " " + service_state_name(res->state) + ": " + res->message;
@@ -575,9 +590,11 @@ int run_submit(SubmitArguments& a, CLI::App& command) {
 }
 
 int run_jobs(const JobsArguments& a) {
-  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, a.security, "sprayplan jobs"), dist::ServiceEndpoint::Role::kClient);
+  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, a.security, "sprayplan jobs"),
+                           dist::ServiceEndpoint::Role::kClient);
   const auto t0 = Clock::now();
-  while (!ep.service_present() && seconds_since(t0) < a.wait_s) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  while (!ep.service_present() && seconds_since(t0) < a.wait_s)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   if (!ep.service_present()) {
     char wait[32];
     std::snprintf(wait, sizeof wait, "%g", a.wait_s);
@@ -610,7 +627,8 @@ int run_jobs(const JobsArguments& a) {
 }
 
 int run_cancel(const CancelArguments& a) {
-  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, a.security, "sprayplan cancel"), dist::ServiceEndpoint::Role::kClient);
+  dist::ServiceEndpoint ep(dds_options(a.domain, a.profile, a.security, "sprayplan cancel"),
+                           dist::ServiceEndpoint::Role::kClient);
   ep.publish_cancel(a.job_id);
   const auto t0 = Clock::now();
   while (seconds_since(t0) < a.timeout_s) {

@@ -48,8 +48,8 @@ struct ServiceCommands {
   CLI::App *serve = nullptr, *submit = nullptr, *jobs = nullptr, *cancel = nullptr;
 };
 
-ServiceCommands add_service_commands(CLI::App& app, ServeArguments& serve, SubmitArguments& submit,
-                                     JobsArguments& jobs, CancelArguments& cancel);
+ServiceCommands add_service_commands(CLI::App& app, ServeArguments& serve, SubmitArguments& submit, JobsArguments& jobs,
+                                     CancelArguments& cancel);
 int run_serve(const ServeArguments& a);
 int run_submit(SubmitArguments& a, CLI::App& command);
 int run_jobs(const JobsArguments& a);

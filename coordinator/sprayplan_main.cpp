@@ -1,21 +1,22 @@
 // `sprayplan`: the command-line front door (SPEC §7).
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <unistd.h>
 
 #include "calibrate_command.h"
 #include "dds_commands.h"
 #include "dds_transport.h"
 #include "json_config.h"
-#include "sprayplan/dist/coordinator.h"
 #include "plan_options.h"
 #include "progress.h"
 #include "serve_command.h"
 #include "sprayplan/budget.h"
+#include "sprayplan/dist/coordinator.h"
 #include "sprayplan/error.h"
 #include "sprayplan/mesh_io.h"
 #include "sprayplan/outputs.h"
@@ -154,15 +155,22 @@ int run(int argc, char** argv) {
   gen->add_option("shape", shape,
                   "plane, cylinder, sphere, saddle, interior-cylinder, interior-sphere, hill, bpillar, hat, rib-lip")
       ->required();
-  gen->add_option("-o,--output", out_file, "output mesh file (.ply keeps the hill's target_mm; .stl, .obj)")->required();
-  gen->add_option("--edge-length", shape_opt.edge_length_mm, "triangle edge length of the basic shapes (mm)")->capture_default_str();
-  gen->add_option("--triangles", shape_opt.bpillar_triangles, "approximate triangle count of the bpillar")->capture_default_str();
+  gen->add_option("-o,--output", out_file, "output mesh file (.ply keeps the hill's target_mm; .stl, .obj)")
+      ->required();
+  gen->add_option("--edge-length", shape_opt.edge_length_mm, "triangle edge length of the basic shapes (mm)")
+      ->capture_default_str();
+  gen->add_option("--triangles", shape_opt.bpillar_triangles, "approximate triangle count of the bpillar")
+      ->capture_default_str();
   gen->add_option("--target", shape_opt.target_mm, "T of the hill target (mm)")->capture_default_str();
   double wall_height_mm = 0;
-  gen->add_option("--wall-height", wall_height_mm, "hat: wall height (default 60 mm); rib-lip: rib height (default 40 mm)");
-  gen->add_option("--draft", shape_opt.draft_deg, "hat: the walls' draft from the vertical (degrees)")->capture_default_str();
-  gen->add_option("--fillet-radius", shape_opt.fillet_radius_mm, "hat: radius of the four fillets (mm)")->capture_default_str();
-  gen->add_option("--lip-height", shape_opt.lip_height_mm, "rib-lip: height of the lip's underside above the plate (mm)")
+  gen->add_option("--wall-height", wall_height_mm,
+                  "hat: wall height (default 60 mm); rib-lip: rib height (default 40 mm)");
+  gen->add_option("--draft", shape_opt.draft_deg, "hat: the walls' draft from the vertical (degrees)")
+      ->capture_default_str();
+  gen->add_option("--fillet-radius", shape_opt.fillet_radius_mm, "hat: radius of the four fillets (mm)")
+      ->capture_default_str();
+  gen->add_option("--lip-height", shape_opt.lip_height_mm,
+                  "rib-lip: height of the lip's underside above the plate (mm)")
       ->capture_default_str();
 
   try {
@@ -186,10 +194,14 @@ int run(int argc, char** argv) {
     if (!shape_opt.validate(*s, &why)) throw usage_error(why);
     const Mesh mesh = generate_shape(*s, shape_opt);
     const std::string ext = std::filesystem::path(out_file).extension().string();
-    if (ext == ".ply") write_ply(out_file, mesh);
-    else if (ext == ".stl") write_stl(out_file, mesh);
-    else if (ext == ".obj") write_obj(out_file, mesh);
-    else throw usage_error("output '" + out_file + "': the extension must be .ply, .stl or .obj");
+    if (ext == ".ply")
+      write_ply(out_file, mesh);
+    else if (ext == ".stl")
+      write_stl(out_file, mesh);
+    else if (ext == ".obj")
+      write_obj(out_file, mesh);
+    else
+      throw usage_error("output '" + out_file + "': the extension must be .ply, .stl or .obj");
     if (ext != ".ply" && mesh.has_target())
       std::fprintf(stderr, "sprayplan: warning: only .ply keeps the per-vertex target_mm of '%s'\n", shape.c_str());
     std::printf("sprayplan: wrote %s: %s, %d triangles, %.0f mm²\n", out_file.c_str(), shape.c_str(), mesh.num_faces(),
@@ -222,8 +234,9 @@ int run(int argc, char** argv) {
   PlanResult result;
   // Workers take targets > 0 only and no mask tolerance yet: masks are a local run's.
   if ((is_coord || args.workers > 0 || args.patches > 1) && (mesh.has_mask() || !args.plan.mask.mesh_path.empty()))
-    throw usage_error("masks (--mask or a PLY 'mask' property) are not supported in distributed runs yet: plan without "
-                      "--workers/--patches");
+    throw usage_error(
+        "masks (--mask or a PLY 'mask' property) are not supported in distributed runs yet: plan without "
+        "--workers/--patches");
   if (is_coord) {
     dist::DdsOptions dds;
     dds.domain_id = coord_args.domain;

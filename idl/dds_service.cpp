@@ -1,5 +1,9 @@
 #include "dds_service.h"
 
+#include <unistd.h>
+
+#include <cmath>
+#include <deque>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -11,10 +15,6 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-
-#include <cmath>
-#include <deque>
-#include <unistd.h>
 
 #include "dds_convert.h"
 #include "dds_participant.h"
@@ -30,11 +30,16 @@ using eprosima::fastrtps::types::ReturnCode_t;
 
 const char* service_state_name(ServiceState s) {
   switch (s) {
-    case ServiceState::kQueued: return "QUEUED";
-    case ServiceState::kRunning: return "RUNNING";
-    case ServiceState::kSucceeded: return "SUCCEEDED";
-    case ServiceState::kFailed: return "FAILED";
-    case ServiceState::kCancelled: return "CANCELLED";
+    case ServiceState::kQueued:
+      return "QUEUED";
+    case ServiceState::kRunning:
+      return "RUNNING";
+    case ServiceState::kSucceeded:
+      return "SUCCEEDED";
+    case ServiceState::kFailed:
+      return "FAILED";
+    case ServiceState::kCancelled:
+      return "CANCELLED";
   }
   return "UNKNOWN";
 }
@@ -275,15 +280,15 @@ ServiceEndpoint::ServiceEndpoint(const DdsOptions& o, Role role, int keep_result
   if (!o.validate(&why)) throw environment_error(why);
   if (keep_results < 1) throw environment_error("dds: keep_results must be >= 1");
   fdds::DomainParticipantQos qos = dds_participant_qos(o);
-  qos.name(o.participant_name.empty()
-               ? std::string(role == Role::kService ? "sprayplan service" : "sprayplan client") + " " +
-                     std::to_string(getpid())
-               : o.participant_name);
+  qos.name(o.participant_name.empty() ? std::string(role == Role::kService ? "sprayplan service" : "sprayplan client") +
+                                            " " + std::to_string(getpid())
+                                      : o.participant_name);
   Impl& m = *impl_;
   m.participant = fdds::DomainParticipantFactory::get_instance()->create_participant(
       static_cast<fdds::DomainId_t>(o.domain_id), qos, o.security_dir.empty() ? nullptr : security_listener(),
       fdds::StatusMask::none());
-  if (!m.participant) throw environment_error("dds: cannot create a participant on domain " + std::to_string(o.domain_id));
+  if (!m.participant)
+    throw environment_error("dds: cannot create a participant on domain " + std::to_string(o.domain_id));
   try {
     m.request_t = m.topic("sprayplan/job_request", new d::JobRequestPubSubType());
     m.cancel_t = m.topic("sprayplan/job_cancel", new d::JobCancelPubSubType());
@@ -397,8 +402,9 @@ void ServiceEndpoint::publish_request(const JobRequest& r) {
     for (int k = 0; k < 3; ++k) faces[static_cast<size_t>(3 * i + k)] = r.workpiece.faces(i, k);
   s.workpiece().faces(faces);
   if (r.workpiece.vertex_target_mm.size() > 0)
-    s.workpiece().vertex_target_mm(std::vector<double>(r.workpiece.vertex_target_mm.data(),
-                                                      r.workpiece.vertex_target_mm.data() + r.workpiece.vertex_target_mm.size()));
+    s.workpiece().vertex_target_mm(
+        std::vector<double>(r.workpiece.vertex_target_mm.data(),
+                            r.workpiece.vertex_target_mm.data() + r.workpiece.vertex_target_mm.size()));
   s.options_json(r.options_json);
   s.client(r.client);
   if (!impl_->request_w->write(&s)) throw environment_error("dds: write on sprayplan/job_request failed");

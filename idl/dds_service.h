@@ -30,7 +30,9 @@ namespace sprayplan::dist {
 enum class ServiceState : std::int32_t { kQueued = 0, kRunning = 1, kSucceeded = 2, kFailed = 3, kCancelled = 4 };
 /// "QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED".
 const char* service_state_name(ServiceState s);
-inline bool is_final(ServiceState s) { return s == ServiceState::kSucceeded || s == ServiceState::kFailed || s == ServiceState::kCancelled; }
+inline bool is_final(ServiceState s) {
+  return s == ServiceState::kSucceeded || s == ServiceState::kFailed || s == ServiceState::kCancelled;
+}
 
 struct JobRequest {
   std::string job_id;

@@ -1,5 +1,11 @@
 #include "dds_transport.h"
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
 #include <fastdds/dds/core/status/StatusMask.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -13,18 +19,12 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-
-#include <algorithm>
-#include <cmath>
-#include <condition_variable>
-#include <deque>
 #include <fstream>
 #include <functional>
 #include <map>
 #include <mutex>
 #include <set>
 #include <thread>
-#include <unistd.h>
 
 #include "dds_convert.h"
 #include "dds_participant.h"
@@ -56,7 +56,8 @@ bool DdsOptions::validate(std::string* error) const {
     return false;
   };
   // Fast DDS maps a domain id to UDP ports 7400 + 250·id + …: above 232 they pass 65535.
-  if (domain_id < 0 || domain_id > 232) return fail("dds: domain id " + std::to_string(domain_id) + " is outside 0-232");
+  if (domain_id < 0 || domain_id > 232)
+    return fail("dds: domain id " + std::to_string(domain_id) + " is outside 0-232");
   if (!(lease_s >= 0.1 && lease_s <= 3600)) return fail("dds: lease_s must lie in [0.1, 3600] s");
   if (!(participant_lease_s >= 0.1 && participant_lease_s <= 3600))
     return fail("dds: participant_lease_s must lie in [0.1, 3600] s");
@@ -103,11 +104,12 @@ fdds::DomainParticipantQos dds_participant_qos(const DdsOptions& o) {
     if (!o.profile_file.empty() && !std::ifstream(o.profile_file).good())
       throw environment_error("dds: cannot read the profile file " + o.profile_file);
     if (!loaded.empty())
-      throw environment_error("dds: this process already uses the DDS profile " + loaded + "; it cannot also load " + source);
-    const ReturnCode_t rc = o.profile_file.empty()
-                                      ? factory->load_XML_profiles_string(dds_localhost_profile_xml().data(),
-                                                                         dds_localhost_profile_xml().size())
-                                      : factory->load_XML_profiles_file(o.profile_file);
+      throw environment_error("dds: this process already uses the DDS profile " + loaded + "; it cannot also load " +
+                              source);
+    const ReturnCode_t rc =
+        o.profile_file.empty()
+            ? factory->load_XML_profiles_string(dds_localhost_profile_xml().data(), dds_localhost_profile_xml().size())
+            : factory->load_XML_profiles_file(o.profile_file);
     if (rc != ReturnCode_t::RETCODE_OK)
       throw environment_error("dds: the profile " + source + " is not a valid Fast DDS XML profile file");
     loaded = source;
@@ -267,8 +269,8 @@ class Participant {
     return w;
   }
   fdds::DataReader* reader(TopicId t, fdds::DataReaderListener* listener, const fdds::StatusMask& mask) {
-    fdds::DataReader* r =
-        subscriber_->create_datareader(topics_[static_cast<int>(t)], reader_qos(t, max_worker_lease_s_), listener, mask);
+    fdds::DataReader* r = subscriber_->create_datareader(topics_[static_cast<int>(t)],
+                                                         reader_qos(t, max_worker_lease_s_), listener, mask);
     if (!r) throw environment_error(std::string("dds: cannot create a reader on ") + spec(t).name);
     return r;
   }
@@ -342,7 +344,8 @@ void check_write(bool ok, const char* topic) {
 template <class M>
 void check_outgoing(const M& m, const char* what) {
   std::string why;
-  if (!validate(m, &why)) throw std::invalid_argument(std::string("dds: refusing to publish an invalid ") + what + ": " + why);
+  if (!validate(m, &why))
+    throw std::invalid_argument(std::string("dds: refusing to publish an invalid ") + what + ": " + why);
 }
 
 std::string host_name() {
@@ -887,7 +890,8 @@ class DdsWorkerTransport final : public WorkerTransport {
       if (!from_dds(s, &m, &why)) return rejects_.reject("assignment", why);
       std::lock_guard<std::mutex> lock(mutex_);
       // A newer attempt for the same patch supersedes a queued older one, to whomever it goes.
-      std::erase_if(assignments_, [&](const Assignment& a) { return a.job_id == m.job_id && a.patch_id == m.patch_id; });
+      std::erase_if(assignments_,
+                    [&](const Assignment& a) { return a.job_id == m.job_id && a.patch_id == m.patch_id; });
       if (m.worker_id != worker_id_ || ended_locked(m.job_id)) return;
       assignments_.push_back(std::move(m));
       any = true;
@@ -905,13 +909,13 @@ class DdsWorkerTransport final : public WorkerTransport {
   std::map<Handle, std::string> job_ids_;  // job instance handle -> job id, from jobs and tasks seen
   std::map<Handle, PatchKey> task_keys_;
   std::map<std::string, Handle> job_writer_;  // the writer each job's data came from
-  std::thread asserter_;  // asserts this worker's liveliness, also while it solves
+  std::thread asserter_;                      // asserts this worker's liveliness, also while it solves
   std::mutex asserter_mutex_;
   std::condition_variable asserter_cv_;
   bool asserter_stop_ = false;
-  std::set<Handle> ended_;                 // disposed job instances
+  std::set<Handle> ended_;  // disposed job instances
   std::set<PatchKey> results_written_;
-  d::JobDescriptionPubSubType key_type_;   // private: the registered one is used by DDS threads
+  d::JobDescriptionPubSubType key_type_;  // private: the registered one is used by DDS threads
   bool status_written_ = false;
   std::mutex job_take_mutex_, task_take_mutex_, assignment_take_mutex_, job_status_take_mutex_;
   d::JobStatus job_status_sample_;

@@ -86,7 +86,8 @@ bool mesh_from(const std::string& b, Mesh* m) {
   std::memcpy(&nf, p + 8, 8);
   std::memcpy(&nt, p + 16, 8);
   if (nv < 0 || nf < 0 || nt < 0 || nv > (1 << 28) || nf > (1 << 28) || nt > nv) return false;
-  if (b.size() != magic.size() + 24 + static_cast<size_t>(nv) * 24 + static_cast<size_t>(nf) * 12 + static_cast<size_t>(nt) * 8)
+  if (b.size() !=
+      magic.size() + 24 + static_cast<size_t>(nv) * 24 + static_cast<size_t>(nf) * 12 + static_cast<size_t>(nt) * 8)
     return false;
   p += 24;
   m->vertices.resize(nv, 3);
@@ -144,8 +145,9 @@ void JobJournal::accept(const JobRequest& r, std::int64_t seq) {
   fs::create_directories(d / "patches", ec);
   if (ec) throw environment_error("cannot create " + d.string() + ": " + ec.message());
   write_whole(d / "workpiece.bin", mesh_bytes(r.workpiece));
-  write_whole(d / "request.json",
-              json{{"job_id", r.job_id}, {"seq", seq}, {"client", r.client}, {"options_json", r.options_json}}.dump(1) + "\n");
+  write_whole(
+      d / "request.json",
+      json{{"job_id", r.job_id}, {"seq", seq}, {"client", r.client}, {"options_json", r.options_json}}.dump(1) + "\n");
   // Last: a job counts as accepted once its state file is there.
   set_state(r.job_id, ServiceState::kQueued, "");
 }

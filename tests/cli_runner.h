@@ -43,8 +43,10 @@ inline CliRun run_program(const std::string& binary, const std::string& args, co
   const std::string cmd = shell + " " + binary + " " + args + " >" + out + " 2>" + err;
   const int raw = std::system(cmd.c_str());
   CliRun r;
-  if (WIFEXITED(raw)) r.status = WEXITSTATUS(raw);
-  else if (WIFSIGNALED(raw)) r.status = 128 + WTERMSIG(raw);
+  if (WIFEXITED(raw))
+    r.status = WEXITSTATUS(raw);
+  else if (WIFSIGNALED(raw))
+    r.status = 128 + WTERMSIG(raw);
   r.out = slurp(out);
   r.err = slurp(err);
   return r;

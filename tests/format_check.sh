@@ -1,19 +1,17 @@
 #!/usr/bin/env bash
-# The files kept formatted by .clang-format (clang-format 14, Debian 12): every file added since
-# the configuration was; add yours here. The older files are hand-formatted in the same style
-# and are not reformatted in one sweep (it would break the merge of every open branch).
+# Every C and C++ file git tracks is kept formatted by .clang-format (clang-format 14, Debian 12).
+# Generated DDS code lives in the build folder and is never formatted.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-files=(
-  core/include/sprayplan/colour_scale.h core/include/sprayplan/image.h core/include/sprayplan/subdivision.h
-  core/include/sprayplan/surface_render.h core/include/sprayplan/report_html.h
-  core/src/colour_scale.cpp core/src/image.cpp core/src/subdivision.cpp core/src/surface_render.cpp
-  core/src/report_html.cpp coordinator/progress.h coordinator/progress.cpp
-  tests/test_subdivision.cpp tests/test_image.cpp tests/test_colour_scale.cpp tests/test_surface_render.cpp
-  tests/test_report_html.cpp tests/test_progress.cpp tests/test_output_contract.cpp
-  cyclone/cyclone_client.cpp tests/test_cyclone_client.cpp deploy/examples/cyclone_plant.c
-  idl/dds_security.h idl/dds_security.cpp tests/test_security.cpp tests/dds_forger.cpp
-  bench/bench_kernel.cpp bench/bench_dds_handshake.cpp
-)
+if git rev-parse --is-inside-work-tree >/dev/null 2>&1; then
+  mapfile -t files < <(git ls-files '*.h' '*.hpp' '*.c' '*.cpp')
+else  # an unpacked source tarball: the project's own folders
+  mapfile -t files < <(find bench coordinator core cyclone deploy idl tests worker \
+                         -name '*.h' -o -name '*.hpp' -o -name '*.c' -o -name '*.cpp' | sort)
+fi
+if [[ ${#files[@]} -lt 100 ]]; then
+  echo "format_check: only ${#files[@]} sources found; run it from the source tree" >&2
+  exit 1
+fi
 clang-format --dry-run -Werror "${files[@]}"
 echo "format_check: ${#files[@]} files formatted"

@@ -41,7 +41,8 @@ inline PanelMeasurements synthetic_panel(const DepositionModel& model, PanelKind
     for (int i = 0; i <= n / 2; ++i) across.push_back(i * s.spacing_mm);
   } else if (grid) {
     for (int i = 0; i <= n; ++i)
-      for (int j = 0; j <= n; ++j) across.push_back(-s.half_width_mm + i * s.spacing_mm), along.push_back(-s.half_width_mm + j * s.spacing_mm);
+      for (int j = 0; j <= n; ++j)
+        across.push_back(-s.half_width_mm + i * s.spacing_mm), along.push_back(-s.half_width_mm + j * s.spacing_mm);
   } else {
     for (int i = 0; i <= n; ++i) across.push_back(-s.half_width_mm + i * s.spacing_mm);
   }

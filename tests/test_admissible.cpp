@@ -44,10 +44,10 @@ TEST(Admissible, GunsUnderALipAreDroppedOrShortenedByTheRule) {
   const Mesh m = plate_with_lip();
   const SurfaceQuery q(m);
   Points base(4, 3), dir(4, 3);
-  base << 30, 0, 0,   // under the lip: free length 40, 40 − 15 < d_min
-      -25, 0, 0,      // 25 mm off the lip's edge: everything free
-      -5, 0, 0,       // 5 mm off: the edge at z = 40 passes within 15 mm for |d − 40| < √200
-      0, 0, 40;       // on the lip's top, looking up
+  base << 30, 0, 0,  // under the lip: free length 40, 40 − 15 < d_min
+      -25, 0, 0,     // 25 mm off the lip's edge: everything free
+      -5, 0, 0,      // 5 mm off: the edge at z = 40 passes within 15 mm for |d − 40| < √200
+      0, 0, 40;      // on the lip's top, looking up
   for (int j = 0; j < 4; ++j) dir.row(j) << 0, 0, 1;
   AdmissibilityOptions o;  // [32.5, 65], clearance 15
   AdmissibilitySummary sum;
@@ -97,7 +97,8 @@ TEST(Admissible, GunsOfAnInsideOutSolidAllStandInTheMaterial) {
   const SurfaceQuery q(cube);
   const Points fn = face_normals(cube);
   Points base(cube.num_faces(), 3), dir = fn;
-  for (Index f = 0; f < cube.num_faces(); ++f) base.row(f) = (cube.corner(f, 0) + cube.corner(f, 1) + cube.corner(f, 2)) / 3;
+  for (Index f = 0; f < cube.num_faces(); ++f)
+    base.row(f) = (cube.corner(f, 0) + cube.corner(f, 1) + cube.corner(f, 2)) / 3;
   AdmissibilitySummary sum;
   admissible_intervals(q, base, dir, AdmissibilityOptions{}, &sum);
   // Inside a 100 mm cube a gun at d ∈ [32.5, 65] is within 15 mm of a wall only near the

@@ -28,7 +28,6 @@ fs::path fresh_dir(const std::string& name) {
   return dir;
 }
 
-
 void put(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
 
 /// Names in `dir` that are temporaries (".NAME.PID.tmp").
@@ -104,7 +103,8 @@ TEST(AtomicFile, AFailedWriteKeepsTheOldFileAndLeavesNoTemporary) {
       f.commit();
     } catch (const Error& e) {
       const std::string m = e.what();
-      code = e.kind() == ErrorKind::kEnvironment && m.find("cannot write '" + target.string() + "'") != std::string::npos &&
+      code = e.kind() == ErrorKind::kEnvironment &&
+                     m.find("cannot write '" + target.string() + "'") != std::string::npos &&
                      m.find("File too large") != std::string::npos
                  ? 0
                  : 2;

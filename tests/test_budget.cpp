@@ -86,9 +86,11 @@ TEST(Budget, TooFewSamplesOrNoGunIsAnInputError) {
 
 TEST(Budget, SmallerThanOneFootprintWarns) {
   PlanOptions o;
-  const BudgetEstimate small = check_budget(test::grid_plane(25, 25, 2), build_topology(test::grid_plane(25, 25, 2)), o);
+  const BudgetEstimate small =
+      check_budget(test::grid_plane(25, 25, 2), build_topology(test::grid_plane(25, 25, 2)), o);
   ASSERT_EQ(small.warnings.size(), 1u);
-  EXPECT_NE(small.warnings[0].find("less than one spray footprint (2R = 32.3 mm)"), std::string::npos) << small.warnings[0];
+  EXPECT_NE(small.warnings[0].find("less than one spray footprint (2R = 32.3 mm)"), std::string::npos)
+      << small.warnings[0];
   const BudgetEstimate big = check_budget(test::grid_plane(40, 40, 2), build_topology(test::grid_plane(40, 40, 2)), o);
   EXPECT_TRUE(big.warnings.empty());
 }
@@ -122,7 +124,8 @@ TEST(Budget, MoreMemoryThanAvailableIsAnEnvironmentError) {
   wide.deposition.opening_angle_deg = 88;
   wide.levels = 1;
   const BudgetEstimate w = estimate_budget(plate, build_topology(plate), wide);
-  EXPECT_GT(w.guns_per_footprint, 100 * estimate_budget(plate, build_topology(plate), PlanOptions{}).guns_per_footprint / 2);
+  EXPECT_GT(w.guns_per_footprint,
+            100 * estimate_budget(plate, build_topology(plate), PlanOptions{}).guns_per_footprint / 2);
   EXPECT_GT(w.bytes, 1e9);
 }
 
@@ -144,7 +147,8 @@ TEST(Budget, TheAddressSpaceLimitCountsAsAvailableMemory) {
     try {
       check_budget(plate, build_topology(plate), wide);
     } catch (const Error& e) {
-      refused = e.kind() == ErrorKind::kEnvironment && std::string(e.what()).find("--opening-angle 88") != std::string::npos;
+      refused =
+          e.kind() == ErrorKind::kEnvironment && std::string(e.what()).find("--opening-angle 88") != std::string::npos;
     }
     _exit(ok && refused ? 0 : 1);
   }

@@ -108,7 +108,8 @@ TEST(Calibration, TheNoisyEdgeLeavesTheOpeningAngleUncertain) {
   const CalibrationResult quiet = calibrate(synthetic_panel(truth, PanelKind::kStripe, false, s), options_for(s), zeta);
   s.noise_of_peak = 0.03;
   const CalibrationResult noisy = calibrate(synthetic_panel(truth, PanelKind::kStripe, false, s), options_for(s), zeta);
-  EXPECT_GT(noisy.opening_angle_hi_deg - noisy.opening_angle_lo_deg, quiet.opening_angle_hi_deg - quiet.opening_angle_lo_deg);
+  EXPECT_GT(noisy.opening_angle_hi_deg - noisy.opening_angle_lo_deg,
+            quiet.opening_angle_hi_deg - quiet.opening_angle_lo_deg);
   EXPECT_LE(quiet.opening_angle_lo_deg, 18.33 + 0.5);
   EXPECT_GE(quiet.opening_angle_hi_deg, 18.33 - 0.5);
 }
@@ -173,7 +174,8 @@ TEST(Calibration, RoundTripPlanWithTheFittedProfileCoatsAsTheRealGunDoes) {
   ASSERT_EQ(sprayed.samples.thickness_mm.size(), planned.samples.thickness_mm.size());
   double worst = 0;
   for (Index i = 0; i < planned.samples.points.size(); ++i)
-    if (planned.samples.interior[i]) worst = std::max(worst, std::abs(sprayed.samples.thickness_mm[i] - planned.samples.thickness_mm[i]));
+    if (planned.samples.interior[i])
+      worst = std::max(worst, std::abs(sprayed.samples.thickness_mm[i] - planned.samples.thickness_mm[i]));
   EXPECT_LT(worst, 0.01);  // mm, against a 1 mm target
   EXPECT_LT(sprayed.samples.inner.mean_abs_rel_error, 0.005);
 }
@@ -189,7 +191,8 @@ TEST(Calibration, CommandWritesWhatProfileCsvReadsAndRefusesBadInput) {
     out << "y_mm,thickness_um\n";
     for (Index i = 0; i < r.size(); ++i) out << r.across_mm[i] << "," << 1e3 * r.thickness_mm[i] << "\n";
   }
-  const test::CliRun ok = test::run_cli("calibrate --stripe " + dir + "/stripe.csv --distance 40 --speed 200 -o " + dir + "/cal", dir);
+  const test::CliRun ok =
+      test::run_cli("calibrate --stripe " + dir + "/stripe.csv --distance 40 --speed 200 -o " + dir + "/cal", dir);
   ASSERT_EQ(ok.status, 0) << ok.err;
   const std::string json = test::slurp(dir + "/cal/calibration.json");
   EXPECT_NE(json.find("\"flow_rate_mm3_per_s\""), std::string::npos);
@@ -199,12 +202,14 @@ TEST(Calibration, CommandWritesWhatProfileCsvReadsAndRefusesBadInput) {
   d.profile_csv = dir + "/cal/profile.csv";
   EXPECT_NO_THROW(DepositionModel{d});
 
-  const test::CliRun no_speed = test::run_cli("calibrate --stripe " + dir + "/stripe.csv --distance 40 -o " + dir + "/cal2", dir);
+  const test::CliRun no_speed =
+      test::run_cli("calibrate --stripe " + dir + "/stripe.csv --distance 40 -o " + dir + "/cal2", dir);
   EXPECT_EQ(no_speed.status, 2);
   EXPECT_EQ(no_speed.err_lines(), 1);
   EXPECT_NE(no_speed.err.find("speed_mm_per_s"), std::string::npos);
   std::ofstream(dir + "/bad.csv") << "y_mm,thickness_um\n1,2\nx,3\n";
-  const test::CliRun bad = test::run_cli("calibrate --stripe " + dir + "/bad.csv --distance 40 --speed 100 -o " + dir + "/cal3", dir);
+  const test::CliRun bad =
+      test::run_cli("calibrate --stripe " + dir + "/bad.csv --distance 40 --speed 100 -o " + dir + "/cal3", dir);
   EXPECT_EQ(bad.status, 3);
   EXPECT_EQ(bad.err_lines(), 1);
   EXPECT_NE(bad.err.find("line 3"), std::string::npos);

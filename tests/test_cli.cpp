@@ -1,6 +1,5 @@
 // The command-line contract of SPEC §7: exit statuses 0/2/3/4 and one clear line per failure.
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <cstring>
@@ -33,7 +32,9 @@ class Cli : public ::testing::Test {
     const test::CliRun g = run_cli("generate plane --edge-length 10 -o " + dir_ + "/plane.ply", dir_);
     ASSERT_EQ(g.status, 0) << g.err;
   }
-  std::string fast() const { return " --sample-spacing 8 --gun-spacing 9 --levels 1 --max-iterations 10 --wls-rounds 0 -q "; }
+  std::string fast() const {
+    return " --sample-spacing 8 --gun-spacing 9 --levels 1 --max-iterations 10 --wls-rounds 0 -q ";
+  }
   std::string dir_;
 };
 
@@ -41,8 +42,10 @@ TEST_F(Cli, UsageErrorsExitTwo) {
   expect_failure(run_cli("", dir_), 2, "subcommand");
   expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --no-such-option", dir_), 2, "no-such-option");
   expect_failure(run_cli("plan " + dir_ + "/plane.ply", dir_), 2, "output");
-  expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --sample-spacing -1", dir_), 2, "sample_spacing_mm");
-  expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --sample-spacing abc", dir_), 2, "sample-spacing");
+  expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --sample-spacing -1", dir_), 2,
+                 "sample_spacing_mm");
+  expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --sample-spacing abc", dir_), 2,
+                 "sample-spacing");
   expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --solver newton", dir_), 2, "--solver");
   expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --levels 6", dir_), 2, "footprint radius");
   expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --visibility gpu", dir_), 2, "visibility");
@@ -66,7 +69,7 @@ TEST_F(Cli, ConfigFileKeysAreLongOptionsAndTheCommandLineWins) {
   ASSERT_EQ(r.status, 0) << r.err;
   const std::string report = test::slurp(dir_ + "/o/report.json");
   EXPECT_NE(report.find("\"seed\": 9"), std::string::npos);  // the command line wins
-  EXPECT_NE(report.find("\"cd\": 3"), std::string::npos);  // the file applies
+  EXPECT_NE(report.find("\"cd\": 3"), std::string::npos);    // the file applies
   EXPECT_NE(report.find("\"gun_spacing_mm\": 9"), std::string::npos);
 }
 
@@ -113,9 +116,8 @@ TEST_F(Cli, PlanThenEvaluateReproducesTheCoating) {
   EXPECT_EQ(p.err, "");  // quiet
   for (const char* f : {"guns.csv", "samples.csv", "report.json", "coating.ply"})
     EXPECT_TRUE(std::filesystem::exists(dir_ + "/p/" + f)) << f;
-  const test::CliRun e = run_cli("evaluate " + dir_ + "/plane.ply --guns " + dir_ + "/p/guns.csv -o " + dir_ +
-                                     "/e --sample-spacing 8 -q",
-                                 dir_);
+  const test::CliRun e = run_cli(
+      "evaluate " + dir_ + "/plane.ply --guns " + dir_ + "/p/guns.csv -o " + dir_ + "/e --sample-spacing 8 -q", dir_);
   ASSERT_EQ(e.status, 0) << e.err;
   // Same samples (same seed and spacing), same guns: the same thickness, digit for digit.
   EXPECT_EQ(test::slurp(dir_ + "/p/samples.csv"), test::slurp(dir_ + "/e/samples.csv"));
@@ -139,19 +141,20 @@ TEST_F(Cli, VersionAndGenerate) {
   const test::CliRun chosen = run_cli("--version", dir_, "OMP_WAIT_POLICY=active");
   EXPECT_NE(chosen.out.find("OpenMP threads wait: active"), std::string::npos) << chosen.out;
   for (const char* shape : {"cylinder", "sphere", "saddle", "interior-cylinder", "interior-sphere", "hill"}) {
-    const test::CliRun g = run_cli(std::string("generate ") + shape + " --edge-length 10 -o " + dir_ + "/" + shape + ".ply", dir_);
+    const test::CliRun g =
+        run_cli(std::string("generate ") + shape + " --edge-length 10 -o " + dir_ + "/" + shape + ".ply", dir_);
     EXPECT_EQ(g.status, 0) << shape << g.err;
   }
   EXPECT_NE(test::slurp(dir_ + "/hill.ply").find("target_mm"), std::string::npos);
 }
 
 TEST_F(Cli, GenerateHatAndRibLipTakeTheirOptions) {
-  const test::CliRun h = run_cli("generate hat --edge-length 10 --wall-height 40 --draft 10 --fillet-radius 8 -o " + dir_ +
-                                     "/hat.ply", dir_);
+  const test::CliRun h = run_cli(
+      "generate hat --edge-length 10 --wall-height 40 --draft 10 --fillet-radius 8 -o " + dir_ + "/hat.ply", dir_);
   ASSERT_EQ(h.status, 0) << h.err;
   EXPECT_NE(h.out.find("hat"), std::string::npos) << h.out;
-  const test::CliRun r = run_cli("generate rib-lip --edge-length 10 --wall-height 30 --lip-height 15 -o " + dir_ +
-                                     "/rib-lip.ply", dir_);
+  const test::CliRun r =
+      run_cli("generate rib-lip --edge-length 10 --wall-height 30 --lip-height 15 -o " + dir_ + "/rib-lip.ply", dir_);
   ASSERT_EQ(r.status, 0) << r.err;
   // A 20 mm wall cannot hold two 15 mm fillets; the message names the field.
   expect_failure(run_cli("generate hat --wall-height 20 --fillet-radius 15 -o " + dir_ + "/x.ply", dir_), 2,
@@ -191,8 +194,9 @@ TEST_F(Cli, PartsWithoutSamplesAreRefusedUpFront) {
   EXPECT_FALSE(std::filesystem::exists(dir_ + "/o/report.json"));
   // A 25 mm plate has samples enough but is smaller than one footprint: planned, with a warning.
   write(dir_ + "/small.obj", square_obj(25));
-  const test::CliRun r = run_cli("plan " + dir_ + "/small.obj -o " + dir_ + "/s --sample-spacing 4.2 --gun-spacing 4.7 "
-                                 "--levels 1 --max-iterations 10 --wls-rounds 0",
+  const test::CliRun r = run_cli("plan " + dir_ + "/small.obj -o " + dir_ +
+                                     "/s --sample-spacing 4.2 --gun-spacing 4.7 "
+                                     "--levels 1 --max-iterations 10 --wls-rounds 0",
                                  dir_);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.err.find("warning: the part is 25 mm across, less than one spray footprint (2R = 32.3 mm)"),
@@ -314,9 +318,11 @@ TEST_F(Cli, AbsurdThreadCountsAreUsageErrors) {
 
 TEST_F(Cli, BinaryTablesAreQuotedBriefly) {
   std::string bytes = "\x89PNG,\r\n\x1b[2J,";
-  for (int i = 0; i < 3000; ++i) bytes.push_back(static_cast<char>(i % 7 == 0 ? '\r' : (i * 37) % 256 == '\n' ? 'x' : (i * 37) % 256));
+  for (int i = 0; i < 3000; ++i)
+    bytes.push_back(static_cast<char>(i % 7 == 0 ? '\r' : (i * 37) % 256 == '\n' ? 'x' : (i * 37) % 256));
   write(dir_ + "/image.csv", bytes + "\n");
-  const test::CliRun r = run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --efficiency-csv " + dir_ + "/image.csv" + fast(), dir_);
+  const test::CliRun r =
+      run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o --efficiency-csv " + dir_ + "/image.csv" + fast(), dir_);
   expect_failure(r, 3, "image.csv' line 2: not a number");
   EXPECT_LT(r.err.size(), 300u) << r.err;
 }
@@ -326,7 +332,8 @@ TEST_F(Cli, OutputsAreReplacedTogetherOrNotAtAll) {
   const std::string out = dir_ + "/o";
   ASSERT_EQ(run_cli("plan " + dir_ + "/plane.ply -o " + out + fast(), dir_).status, 0);
   std::map<std::string, std::string> before;
-  for (const char* f : {"guns.csv", "samples.csv", "coating.ply", "report.json"}) before[f] = test::slurp(out + "/" + f);
+  for (const char* f : {"guns.csv", "samples.csv", "coating.ply", "report.json"})
+    before[f] = test::slurp(out + "/" + f);
   const std::string again = "plan " + dir_ + "/plane.ply -o " + out + " --seed 5" + fast();
   // A full disk (the file-size limit, SIGXFSZ ignored so that write() fails with EFBIG): the
   // first file cannot be written; nothing is replaced and no temporary is left.
@@ -336,7 +343,8 @@ TEST_F(Cli, OutputsAreReplacedTogetherOrNotAtAll) {
   // The last file's target is a folder: found before any file is replaced.
   const std::string other = dir_ + "/p";
   std::filesystem::create_directories(other + "/report.json");
-  expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + other + fast(), dir_), 4, "report.json': it is a directory");
+  expect_failure(run_cli("plan " + dir_ + "/plane.ply -o " + other + fast(), dir_), 4,
+                 "report.json': it is a directory");
   EXPECT_FALSE(std::filesystem::exists(other + "/guns.csv"));
   EXPECT_EQ(temporaries(other), 0);
   // A folder this user cannot write to (as root, run as nobody: root writes anywhere).

@@ -9,6 +9,7 @@
 // The DdsHelper.* tests are the child processes' entry points (skipped unless their environment
 // variables are set).
 
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -30,7 +31,6 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -458,7 +458,7 @@ TEST(DdsHelper, ServiceQosFromProfile) {
   JobResult r;
   r.job_id = "late";
   service.publish_result(r);
-  ServiceEndpoint client(o, ServiceEndpoint::Role::kClient);  // joins after both were written
+  ServiceEndpoint client(o, ServiceEndpoint::Role::kClient);                        // joins after both were written
   EXPECT_TRUE(eventually([&] { return client.progress().count("late") > 0; }, 5));  // durable (code QoS)
   std::this_thread::sleep_for(1s);
   EXPECT_FALSE(client.result("late").has_value());  // VOLATILE from the profile: nothing for late readers
@@ -643,11 +643,13 @@ TEST_F(DdsTransport, LateWorkerGetsJobTasksAndAssignment) {
   coord->publish_assignment({"job-late", 3, "other", 1});  // supersedes the attempt 0 to "late"
 
   auto worker = make_dds_worker_transport(options(2), "late");
-  ASSERT_TRUE(eventually([&] {
-    for (int p = 0; p < kPatches; ++p)
-      if (!worker->task("job-late", p)) return false;
-    return worker->job("job-late") != nullptr;
-  }, 5));
+  ASSERT_TRUE(eventually(
+      [&] {
+        for (int p = 0; p < kPatches; ++p)
+          if (!worker->task("job-late", p)) return false;
+        return worker->job("job-late") != nullptr;
+      },
+      5));
   expect_same(*worker->job("job-late"), job);
   for (int p = 0; p < kPatches; ++p) expect_same(*worker->task("job-late", p), make_task("job-late", p, 50 + p));
   std::set<int> patches;
@@ -732,9 +734,9 @@ TEST_F(DdsTransport, DestroyedWorkerIsSeenDead) {
 
 TEST_F(DdsTransport, KilledWorkerProcessIsSeenDead) {
   auto coord = make_dds_coordinator_transport(options(6));
-  const pid_t child = spawn_helper("DdsHelper.WorkerProcess",
-                                   {"SPRAYPLAN_DDS_HELPER_DOMAIN=" + std::to_string(options(6).domain_id),
-                                    "SPRAYPLAN_DDS_HELPER_WORKER_ID=killed"});
+  const pid_t child = spawn_helper(
+      "DdsHelper.WorkerProcess",
+      {"SPRAYPLAN_DDS_HELPER_DOMAIN=" + std::to_string(options(6).domain_id), "SPRAYPLAN_DDS_HELPER_WORKER_ID=killed"});
   ASSERT_GT(child, 0);
   ASSERT_TRUE(eventually([&] { return worker_alive(*coord, "killed"); }, 10));
   coord->workers();
@@ -761,22 +763,26 @@ TEST_F(DdsTransport, CoordinatorStartedAfterEightWorkerProcessesFindsThemAll) {
   std::filesystem::create_directories(dir);
   std::vector<pid_t> children;
   for (int i = 0; i < 8; ++i)
-    children.push_back(spawn_helper("DdsHelper.WorkerProcess",
-                                    {"SPRAYPLAN_DDS_HELPER_DOMAIN=" + std::to_string(options(7).domain_id),
-                                     "SPRAYPLAN_DDS_HELPER_WORKER_ID=proc" + std::to_string(i),
-                                     "SPRAYPLAN_DDS_HELPER_READY=" + dir + "/" + std::to_string(i)}));
-  const bool ready = eventually([&] {
-    return std::distance(std::filesystem::directory_iterator(dir), std::filesystem::directory_iterator()) == 8;
-  }, 10);
+    children.push_back(
+        spawn_helper("DdsHelper.WorkerProcess", {"SPRAYPLAN_DDS_HELPER_DOMAIN=" + std::to_string(options(7).domain_id),
+                                                 "SPRAYPLAN_DDS_HELPER_WORKER_ID=proc" + std::to_string(i),
+                                                 "SPRAYPLAN_DDS_HELPER_READY=" + dir + "/" + std::to_string(i)}));
+  const bool ready = eventually(
+      [&] {
+        return std::distance(std::filesystem::directory_iterator(dir), std::filesystem::directory_iterator()) == 8;
+      },
+      10);
   std::unique_ptr<CoordinatorTransport> coord;
   bool all = false;
   if (ready) {
     coord = make_dds_coordinator_transport(options(7));
-    all = eventually([&] {
-      int alive = 0;
-      for (const WorkerInfo& w : coord->workers()) alive += w.alive;
-      return alive == 8;
-    }, 10);
+    all = eventually(
+        [&] {
+          int alive = 0;
+          for (const WorkerInfo& w : coord->workers()) alive += w.alive;
+          return alive == 8;
+        },
+        10);
   }
   for (pid_t c : children) ::kill(c, SIGTERM);
   for (pid_t c : children) wait_exit(c);
@@ -825,9 +831,9 @@ TEST_F(DdsTransport, EndJobDisposesOnTheWorkers) {
 // Red team: both workers SIGSTOP'd for 5 s were never counted alive again after SIGCONT.
 TEST_F(DdsTransport, AStoppedWorkerProcessIsAliveAgainAfterItResumes) {
   auto coord = make_dds_coordinator_transport(options(20));
-  const pid_t child = spawn_helper("DdsHelper.WorkerProcess",
-                                   {"SPRAYPLAN_DDS_HELPER_DOMAIN=" + std::to_string(options(20).domain_id),
-                                    "SPRAYPLAN_DDS_HELPER_WORKER_ID=sleeper"});
+  const pid_t child =
+      spawn_helper("DdsHelper.WorkerProcess", {"SPRAYPLAN_DDS_HELPER_DOMAIN=" + std::to_string(options(20).domain_id),
+                                               "SPRAYPLAN_DDS_HELPER_WORKER_ID=sleeper"});
   ASSERT_GT(child, 0);
   ASSERT_TRUE(eventually([&] { return worker_alive(*coord, "sleeper"); }, 10));
   ::kill(child, SIGSTOP);
@@ -869,15 +875,16 @@ TEST_F(DdsTransport, AWorkerOfferingALongerLeaseThanTheCoordinatorsBoundIsNotUse
 // Red team: after the coordinator died, workers kept the dead job's data in memory for good.
 TEST_F(DdsTransport, AKilledCoordinatorsJobDataIsDroppedByTheWorkers) {
   auto worker = make_dds_worker_transport(options(22), "w11");
-  const pid_t child = spawn_helper("DdsHelper.CoordinatorProcess",
-                                   {"SPRAYPLAN_DDS_HELPER_COORDINATOR_DOMAIN=" + std::to_string(options(22).domain_id)});
+  const pid_t child = spawn_helper("DdsHelper.CoordinatorProcess", {"SPRAYPLAN_DDS_HELPER_COORDINATOR_DOMAIN=" +
+                                                                    std::to_string(options(22).domain_id)});
   ASSERT_GT(child, 0);
   ASSERT_TRUE(eventually([&] { return worker->job("orphan") && worker->task("orphan", 0); }, 10));
   ::kill(child, SIGKILL);
   wait_exit(child);
   const auto t0 = Clock::now();
   EXPECT_TRUE(eventually([&] { return !worker->job("orphan") && !worker->task("orphan", 0); }, 8));
-  std::printf("killed coordinator: its job's data dropped by the worker after %.3f s (its participant lease 3 s)\n", since(t0));
+  std::printf("killed coordinator: its job's data dropped by the worker after %.3f s (its participant lease 3 s)\n",
+              since(t0));
   EXPECT_FALSE(worker->job_ended("orphan"));  // not ended: a coordinator that comes back may resume it
   if (std::filesystem::exists("/usr/bin/fastdds")) (void)std::system("fastdds shm clean >/dev/null 2>&1");
 }
@@ -898,9 +905,9 @@ TEST_F(DdsTransport, ACoordinatorRestartedAfterAKillHearsTheWorkerThatOutlivedIt
                                     {"SPRAYPLAN_DDS_HELPER_DOMAIN=" + domain, "SPRAYPLAN_DDS_HELPER_WORKER_ID=outliver",
                                      "SPRAYPLAN_DDS_HELPER_PERIOD_MS=0"});
   ASSERT_GT(worker, 0);
-  const pid_t first = spawn_helper("DdsHelper.CoordinatorSeesWorker",
-                                   {"SPRAYPLAN_DDS_HELPER_WATCH_DOMAIN=" + domain,
-                                    "SPRAYPLAN_DDS_HELPER_WATCH_WORKER=outliver", "SPRAYPLAN_DDS_HELPER_READY=" + ready});
+  const pid_t first = spawn_helper("DdsHelper.CoordinatorSeesWorker", {"SPRAYPLAN_DDS_HELPER_WATCH_DOMAIN=" + domain,
+                                                                       "SPRAYPLAN_DDS_HELPER_WATCH_WORKER=outliver",
+                                                                       "SPRAYPLAN_DDS_HELPER_READY=" + ready});
   ASSERT_GT(first, 0);
   const bool heard = eventually([&] { return std::filesystem::exists(ready); }, 15);
   ::kill(first, SIGKILL);
@@ -929,8 +936,9 @@ TEST_F(DdsTransport, APlantProfileOverridesTheServiceTopicsQosByName) {
   std::string xml = dds_localhost_profile_xml();
   const std::string end = "</profiles>";
   ASSERT_NE(xml.find(end), std::string::npos);
-  xml.insert(xml.find(end), "<data_writer profile_name=\"sprayplan/job_result\"><qos><durability><kind>VOLATILE</kind>"
-                            "</durability></qos></data_writer>\n");
+  xml.insert(xml.find(end),
+             "<data_writer profile_name=\"sprayplan/job_result\"><qos><durability><kind>VOLATILE</kind>"
+             "</durability></qos></data_writer>\n");
   std::ofstream(path) << xml;
   const pid_t child = spawn_helper("DdsHelper.ServiceQosFromProfile", {"SPRAYPLAN_DDS_HELPER_QOS_PROFILE=" + path});
   ASSERT_GT(child, 0);

@@ -112,7 +112,8 @@ TEST(Decomposition, TasksOwnEverySampleAndGunOnceAndTheirHalosSeeThem) {
     // Halo samples get the background deposit of the guns outside the patch; owned ones far
     // from the border get none of it, so the background is not the same everywhere.
     EXPECT_GT(t.background_mm.maxCoeff(), 0);
-    for (Index q = 0; q < static_cast<Index>(t.sample_ids.size()); ++q) EXPECT_EQ(dec.sample_owner[t.sample_ids[q]] == t.patch_id, q < t.owned_samples);
+    for (Index q = 0; q < static_cast<Index>(t.sample_ids.size()); ++q)
+      EXPECT_EQ(dec.sample_owner[t.sample_ids[q]] == t.patch_id, q < t.owned_samples);
   }
   for (Index i = 0; i < m; ++i) EXPECT_EQ(sample_owners[i], 1) << "sample " << i;
   for (Index j = 0; j < n; ++j) EXPECT_EQ(gun_owners[j], 1) << "gun " << j;

@@ -216,7 +216,8 @@ TEST(Deposition, ABinaryTableIsQuotedShortAndPrintable) {
     EXPECT_EQ(e.kind(), ErrorKind::kInput);
     EXPECT_NE(m.find("image.csv' line 2: not a number: '"), std::string::npos) << m;
     EXPECT_LT(m.size(), 250u) << m;
-    for (const char c : m) EXPECT_TRUE(c >= ' ' && c < 127) << "byte " << static_cast<int>(static_cast<unsigned char>(c));
+    for (const char c : m)
+      EXPECT_TRUE(c >= ' ' && c < 127) << "byte " << static_cast<int>(static_cast<unsigned char>(c));
   }
 }
 

@@ -49,11 +49,9 @@ fs::path fuzz_dir() {
   return dir;
 }
 
-
 void write_all(const fs::path& p, const std::string& bytes) {
   std::ofstream(p, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
 }
-
 
 template <class T>
 void append(std::string& out, T v) {
@@ -66,10 +64,10 @@ void append(std::string& out, T v) {
 /// that `wrap` turns into the file, so that a coordinate can be changed before the wrapping.
 struct Seed {
   std::string name, ext;
-  std::string payload;                        // the file, or the glTF buffer
+  std::string payload;                                  // the file, or the glTF buffer
   std::function<std::string(const std::string&)> wrap;  // payload -> file
-  std::vector<std::size_t> coordinates;       // byte offsets of the coordinates in payload
-  int coordinate_bytes = 0;                   // 4 (float), 8 (double); 0: text, tokens are found
+  std::vector<std::size_t> coordinates;                 // byte offsets of the coordinates in payload
+  int coordinate_bytes = 0;                             // 4 (float), 8 (double); 0: text, tokens are found
 };
 
 std::string identity(const std::string& s) { return s; }
@@ -86,8 +84,8 @@ std::string gltf_json(const Mesh& m, std::size_t index_bytes, std::size_t positi
     << R"(, "target": 34962}],)"
     << R"("accessors": [{"bufferView": 0, "componentType": 5125, "count": )" << 3 * m.num_faces()
     << R"(, "type": "SCALAR"}, {"bufferView": 1, "componentType": 5126, "count": )" << m.num_vertices()
-    << R"(, "type": "VEC3", "min": [)" << box.min().x() << ", " << box.min().y() << ", " << box.min().z() << "], \"max\": ["
-    << box.max().x() << ", " << box.max().y() << ", " << box.max().z() << "]}]}";
+    << R"(, "type": "VEC3", "min": [)" << box.min().x() << ", " << box.min().y() << ", " << box.min().z()
+    << "], \"max\": [" << box.max().x() << ", " << box.max().y() << ", " << box.max().z() << "]}]}";
   return j.str();
 }
 
@@ -141,8 +139,10 @@ std::vector<Seed> make_seeds() {
   std::ostringstream off;
   off.precision(17);
   off << "OFF\n" << m.num_vertices() << " " << m.num_faces() << " 0\n";
-  for (Index v = 0; v < m.num_vertices(); ++v) off << m.vertices(v, 0) << " " << m.vertices(v, 1) << " " << m.vertices(v, 2) << "\n";
-  for (Index f = 0; f < m.num_faces(); ++f) off << "3 " << m.faces(f, 0) << " " << m.faces(f, 1) << " " << m.faces(f, 2) << "\n";
+  for (Index v = 0; v < m.num_vertices(); ++v)
+    off << m.vertices(v, 0) << " " << m.vertices(v, 1) << " " << m.vertices(v, 2) << "\n";
+  for (Index f = 0; f < m.num_faces(); ++f)
+    off << "3 " << m.faces(f, 0) << " " << m.faces(f, 1) << " " << m.faces(f, 2) << "\n";
   seeds.push_back({"off", "off", off.str(), identity, {}, 0});
 
   // glTF (buffer as a data URI) and GLB (buffer in the BIN chunk): uint32 indices, float positions.
@@ -158,7 +158,8 @@ std::vector<Seed> make_seeds() {
     }
   const std::size_t position_bytes = buffer.size() - index_bytes;
   const auto gltf = [m, index_bytes, position_bytes](const std::string& buf) {
-    return gltf_json(m, index_bytes, position_bytes, ", \"uri\": \"data:application/octet-stream;base64," + base64(buf) + "\"");
+    return gltf_json(m, index_bytes, position_bytes,
+                     ", \"uri\": \"data:application/octet-stream;base64," + base64(buf) + "\"");
   };
   seeds.push_back({"gltf", "gltf", buffer, gltf, float_offsets, 4});
   const auto glb = [m, index_bytes, position_bytes](const std::string& buf) {
@@ -313,7 +314,8 @@ Mutant mutate(const Seed& s, std::mt19937_64& rng, int round) {
 std::string outcome(int status) {
   if (WIFSIGNALED(status)) {
     const int sig = WTERMSIG(status);
-    return sig == SIGALRM ? "timed out (" + std::to_string(kChildAlarmS) + " s)" : "killed by signal " + std::to_string(sig) + " (" + strsignal(sig) + ")";
+    return sig == SIGALRM ? "timed out (" + std::to_string(kChildAlarmS) + " s)"
+                          : "killed by signal " + std::to_string(sig) + " (" + strsignal(sig) + ")";
   }
   const int code = WEXITSTATUS(status);
   if (code == kBadAlloc) return "std::bad_alloc escaped (a count sized an allocation)";

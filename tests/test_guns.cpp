@@ -121,7 +121,8 @@ TEST(GunLevels, DensityHalvesPerLevelAndStripGunsExist) {
       ASSERT_LT(f, plane.num_faces());
       if (g.on_strip[j]) {
         double edge = 0;
-        for (int k = 0; k < 3; ++k) edge = std::max(edge, plane.vertices.row(plane.faces(f, k)).head<2>().cwiseAbs().maxCoeff());
+        for (int k = 0; k < 3; ++k)
+          edge = std::max(edge, plane.vertices.row(plane.faces(f, k)).head<2>().cwiseAbs().maxCoeff());
         EXPECT_NEAR(edge, 100.0, 1e-9);
       }
     }

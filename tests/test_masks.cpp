@@ -4,10 +4,10 @@
 #include <numbers>
 
 #include "cli_runner.h"
+#include "sprayplan/error.h"
 #include "sprayplan/keep_out.h"
 #include "sprayplan/mesh_io.h"
 #include "sprayplan/planner.h"
-#include "sprayplan/error.h"
 #include "test_meshes.h"
 
 namespace sprayplan {
@@ -129,7 +129,8 @@ TEST(Masks, SecondMeshAndPlyPropertyMarkTheSameSurface) {
   pocket.vertices = door.vertices;
   std::vector<Index> rows;
   for (Index f = 0; f < door.num_faces(); ++f)
-    if (door.vertex_mask[door.faces(f, 0)] > 0 && door.vertex_mask[door.faces(f, 1)] > 0 && door.vertex_mask[door.faces(f, 2)] > 0)
+    if (door.vertex_mask[door.faces(f, 0)] > 0 && door.vertex_mask[door.faces(f, 1)] > 0 &&
+        door.vertex_mask[door.faces(f, 2)] > 0)
       rows.push_back(f);
   pocket.faces.resize(static_cast<Index>(rows.size()), 3);
   for (size_t k = 0; k < rows.size(); ++k) pocket.faces.row(static_cast<Index>(k)) = door.faces.row(rows[k]);
@@ -142,8 +143,10 @@ TEST(Masks, SecondMeshAndPlyPropertyMarkTheSameSurface) {
 TEST(Masks, CommandLineReportsThePocketAndRefusesDistributedRuns) {
   const std::string dir = test::scratch_dir("masks_cli");
   write_ply(dir + "/door.ply", test::door_skin_with_pocket(120, 80, 4, 1500, 0, 30, 14, 6));
-  const test::CliRun run = test::run_cli("plan " + dir + "/door.ply -o " + dir + "/o --levels 2 --dense-factor 0 "
-                                         "--mask-tolerance-um 25 -q", dir);
+  const test::CliRun run = test::run_cli("plan " + dir + "/door.ply -o " + dir +
+                                             "/o --levels 2 --dense-factor 0 "
+                                             "--mask-tolerance-um 25 -q",
+                                         dir);
   ASSERT_EQ(run.status, 0) << run.err;
   EXPECT_NE(run.out.find("mask deposit mean"), std::string::npos);
   const std::string report = test::slurp(dir + "/o/report.json");
@@ -200,7 +203,8 @@ TEST(KeepOut, BadFilesGiveOneClearLine) {
   write_ply(dir + "/open.ply", test::grid_plane(10, 10, 5));
   write_ply(dir + "/plate.ply", test::grid_plane(60, 60, 5));
   const test::CliRun run = test::run_cli(
-      "plan " + dir + "/plate.ply -o " + dir + "/out --solver none --dense-factor 0 --keep-out " + dir + "/open.ply", dir);
+      "plan " + dir + "/plate.ply -o " + dir + "/out --solver none --dense-factor 0 --keep-out " + dir + "/open.ply",
+      dir);
   EXPECT_EQ(run.status, 3);
   EXPECT_EQ(run.err_lines(), 1);
   EXPECT_NE(run.err.find("not closed"), std::string::npos);

@@ -31,7 +31,8 @@ std::string tmp_path(const std::string& name) {
 
 std::string write_bytes(const std::string& name, const std::string& bytes) {
   const std::string path = tmp_path(name);
-  std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  std::ofstream(path, std::ios::binary | std::ios::trunc)
+      .write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   return path;
 }
 
@@ -45,7 +46,8 @@ void append(std::string& out, T v, bool big_endian = false) {
 
 using Tri = std::array<std::array<float, 3>, 3>;
 
-std::string binary_stl(const std::vector<Tri>& tris, const std::string& header_text, std::size_t keep_triangles = SIZE_MAX) {
+std::string binary_stl(const std::vector<Tri>& tris, const std::string& header_text,
+                       std::size_t keep_triangles = SIZE_MAX) {
   std::string out(80, ' ');
   std::copy(header_text.begin(), header_text.end(), out.begin());
   append(out, static_cast<std::uint32_t>(tris.size()));
@@ -62,7 +64,8 @@ std::string ascii_stl(const std::vector<Tri>& tris) {
   std::string out = "solid test\n";
   for (const auto& t : tris) {
     out += " facet normal 0 0 1\n  outer loop\n";
-    for (const auto& p : t) out += "   vertex " + std::to_string(p[0]) + " " + std::to_string(p[1]) + " " + std::to_string(p[2]) + "\n";
+    for (const auto& p : t)
+      out += "   vertex " + std::to_string(p[0]) + " " + std::to_string(p[1]) + " " + std::to_string(p[2]) + "\n";
     out += "  endloop\n endfacet\n";
   }
   return out + "endsolid test\n";
@@ -389,7 +392,6 @@ TEST(MeshIo, OffWithCommentsAndPolygons) {
   EXPECT_EQ(face_normals(m)(0, 2), -1.0);
 }
 
-
 /// A 100 mm square of two triangles as glTF with an embedded buffer: `indices` (6 of them) into
 /// its 4 vertices, and the scene's `nodes` array (node 0 is the root).
 std::string square_gltf(std::initializer_list<std::uint16_t> indices, const std::string& nodes) {
@@ -410,8 +412,8 @@ std::string square_gltf(std::initializer_list<std::uint16_t> indices, const std:
 TEST(MeshIo, GltfNodeTransformsAreApplied) {
   // The 100 mm square under a parent node translated by (10, 0, 0) and a child translated by
   // (0, 20, 30): the mesh must arrive at (10, 20, 30).
-  const std::string gltf = square_gltf({0, 1, 2, 0, 2, 3},
-                                       R"([{"translation": [10, 0, 0], "children": [1]}, {"mesh": 0, "translation": [0, 20, 30]}])");
+  const std::string gltf = square_gltf(
+      {0, 1, 2, 0, 2, 3}, R"([{"translation": [10, 0, 0], "children": [1]}, {"mesh": 0, "translation": [0, 20, 30]}])");
   MeshLoadReport r;
   const Mesh m = load_mesh(write_bytes("square.gltf", gltf), {}, &r);
   EXPECT_EQ(r.format, "gltf");
@@ -457,8 +459,9 @@ TEST(MeshIo, GlbNodeTransformsAreApplied) {
 TEST(MeshIo, WeldKeepsFileOrderAndJoinsSignedZeros) {
   MeshLoadReport r;
   // OFF, not OBJ: assimp's OBJ reader renumbers vertices by face corner.
-  const Mesh m = load_mesh(write_bytes("signed_zero.off", "OFF\n5 2 0\n5 0 0\n0 0 0\n5 5 0\n-0 -0 0\n0 5 -0\n"
-                                                          "3 0 2 1\n3 3 2 4\n"),
+  const Mesh m = load_mesh(write_bytes("signed_zero.off",
+                                       "OFF\n5 2 0\n5 0 0\n0 0 0\n5 5 0\n-0 -0 0\n0 5 -0\n"
+                                       "3 0 2 1\n3 3 2 4\n"),
                            {}, &r);
   EXPECT_EQ(r.welded_vertices, 1);
   ASSERT_EQ(m.num_vertices(), 4);
@@ -629,8 +632,8 @@ TEST(MeshIoBadInput, RandomBytes) {
   std::mt19937 rng(12345);
   std::string noise(4096, '\0');
   for (char& c : noise) c = static_cast<char>(rng() & 0xff);
-  for (const char* name : {"noise.stl", "noise.obj", "noise.ply", "noise.off", "noise.gltf", "noise.glb", "noise.bin",
-                           "noise"}) {
+  for (const char* name :
+       {"noise.stl", "noise.obj", "noise.ply", "noise.off", "noise.gltf", "noise.glb", "noise.bin", "noise"}) {
     expect_input_error(write_bytes(name, noise), "");
   }
 }
@@ -653,21 +656,24 @@ TEST(MeshIoBadInput, NonFiniteCoordinates) {
   expect_input_error(write_bytes("nan.obj", "v 0 0 0\nv 1 0 0\nv 0 nan 0\nf 1 2 3\n"), "non-finite coordinate");
   expect_input_error(write_bytes("nan.off", "OFF\n3 1 0\n0 0 0\n1 0 inf\n0 1 0\n3 0 1 2\n"),
                      "vertex 1 (numbered from 0) has a non-finite coordinate (1, 0, inf)");
-  expect_input_error(write_bytes("nan.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex nan 0 0\n"
-                                            "vertex 0 1 0\nendloop\nendfacet\nendsolid x\n"),
+  expect_input_error(write_bytes("nan.stl",
+                                 "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex nan 0 0\n"
+                                 "vertex 0 1 0\nendloop\nendfacet\nendsolid x\n"),
                      "non-finite coordinate");
 }
 
 TEST(MeshIoBadInput, OutOfRangeIndex) {
-  expect_input_error(write_bytes("range.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                                              "property float y\nproperty float z\nelement face 1\n"
-                                              "property list uchar int vertex_indices\nend_header\n"
-                                              "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n"),
+  expect_input_error(write_bytes("range.ply",
+                                 "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                 "property float y\nproperty float z\nelement face 1\n"
+                                 "property list uchar int vertex_indices\nend_header\n"
+                                 "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n"),
                      "face 0 refers to vertex 3, but there are 3 vertices");
-  expect_input_error(write_bytes("negative.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                                                 "property float y\nproperty float z\nelement face 1\n"
-                                                 "property list uchar int vertex_indices\nend_header\n"
-                                                 "0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n"),
+  expect_input_error(write_bytes("negative.ply",
+                                 "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                 "property float y\nproperty float z\nelement face 1\n"
+                                 "property list uchar int vertex_indices\nend_header\n"
+                                 "0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n"),
                      "refers to vertex -1");
   expect_input_error(write_bytes("range.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"),
                      "face 0 refers to vertex 7, but there are 3 vertices");
@@ -675,19 +681,23 @@ TEST(MeshIoBadInput, OutOfRangeIndex) {
 }
 
 TEST(MeshIoBadInput, OtherBrokenFiles) {
-  expect_input_error(write_bytes("bad_target.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                                                   "property float y\nproperty float z\nproperty float target_mm\n"
-                                                   "element face 1\nproperty list uchar int vertex_indices\n"
-                                                   "end_header\n0 0 0 1\n1 0 0 -1\n0 1 0 1\n3 0 1 2\n"),
+  expect_input_error(write_bytes("bad_target.ply",
+                                 "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                 "property float y\nproperty float z\nproperty float target_mm\n"
+                                 "element face 1\nproperty list uchar int vertex_indices\n"
+                                 "end_header\n0 0 0 1\n1 0 0 -1\n0 1 0 1\n3 0 1 2\n"),
                      "vertex 1 has target_mm -1");
-  expect_input_error(write_bytes("no_z.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                                             "property float y\nend_header\n0 0\n"),
+  expect_input_error(write_bytes("no_z.ply",
+                                 "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                                 "property float y\nend_header\n0 0\n"),
                      "no property 'z'");
-  expect_input_error(write_bytes("word.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                                             "property float y\nproperty float z\nend_header\n0 zero 0\n"),
+  expect_input_error(write_bytes("word.ply",
+                                 "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                                 "property float y\nproperty float z\nend_header\n0 zero 0\n"),
                      "line 8: expected a number for property 'y', found 'zero'");
-  expect_input_error(write_bytes("points.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                                               "property float y\nproperty float z\nend_header\n0 0 0\n"),
+  expect_input_error(write_bytes("points.ply",
+                                 "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                                 "property float y\nproperty float z\nend_header\n0 0 0\n"),
                      "no triangles");
   expect_input_error(write_bytes("truncated.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n"),
                      "file is truncated (expected 2 faces, found 1)");
@@ -697,23 +707,26 @@ TEST(MeshIoBadInput, OtherBrokenFiles) {
 // A count larger than the file can hold ends when the bytes do, without allocating for it.
 TEST(MeshIoBadInput, HugeCountsAreRefusedAtOnce) {
   const auto t0 = std::chrono::steady_clock::now();
-  const std::string tri = "property float x\nproperty float y\nproperty float z\nelement face 1\n"
-                          "property list uchar int vertex_indices\nend_header\n";
+  const std::string tri =
+      "property float x\nproperty float y\nproperty float z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n";
   // An element without properties takes no bytes: any count is harmless, 2^64 - 1 included.
   MeshLoadReport r;
-  const Mesh m = load_mesh(write_bytes("empty_element.ply", "ply\nformat ascii 1.0\nelement marker 18446744073709551615\n"
-                                                            "element vertex 3\n" + tri + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+  const Mesh m = load_mesh(write_bytes("empty_element.ply",
+                                       "ply\nformat ascii 1.0\nelement marker 18446744073709551615\n"
+                                       "element vertex 3\n" +
+                                           tri + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
                            {}, &r);
   EXPECT_EQ(m.num_faces(), 1);
   // An element with properties promising more items than the bytes left could hold.
   std::string bin = "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\n" + tri;
   for (const float c : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) append(bin, c);
-  expect_input_error(write_bytes("huge_vertex.ply", bin),
-                     "file is truncated (expected 1000000000 vertices, found 3)");
-  expect_input_error(write_bytes("huge_ascii.ply", "ply\nformat ascii 1.0\nelement vertex 3\n" +
-                                                       tri.substr(0, tri.find("element face")) + "element face 4294967295\n" +
-                                                       tri.substr(tri.find("property list")) + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
-                     "file is truncated (expected 4294967295 faces, found 1)");
+  expect_input_error(write_bytes("huge_vertex.ply", bin), "file is truncated (expected 1000000000 vertices, found 3)");
+  expect_input_error(
+      write_bytes("huge_ascii.ply", "ply\nformat ascii 1.0\nelement vertex 3\n" +
+                                        tri.substr(0, tri.find("element face")) + "element face 4294967295\n" +
+                                        tri.substr(tri.find("property list")) + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+      "file is truncated (expected 4294967295 faces, found 1)");
   expect_input_error(write_bytes("huge.off", "OFF\n2147483647 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
                      "file is truncated (expected 2147483647 vertices, found 4)");
   expect_input_error(write_bytes("huge2.off", "OFF\n9223372036854775807 1 0\n0 0 0\n"), "too many vertices or faces");
@@ -733,11 +746,13 @@ TEST(MeshIoBadInput, GltfOutOfRangeIndexIsAnError) {
 
 // A 20 × 20 grid of 5 mm cells (441 vertices) as ASCII PLY, vertex `v` moved to z.
 std::string grid_ply(int v, double z) {
-  std::string out = "ply\nformat ascii 1.0\nelement vertex 441\nproperty double x\nproperty double y\n"
-                    "property double z\nelement face 800\nproperty list uchar int vertex_indices\nend_header\n";
+  std::string out =
+      "ply\nformat ascii 1.0\nelement vertex 441\nproperty double x\nproperty double y\n"
+      "property double z\nelement face 800\nproperty list uchar int vertex_indices\nend_header\n";
   for (int j = 0; j <= 20; ++j)
     for (int i = 0; i <= 20; ++i)
-      out += std::to_string(5 * i) + " " + std::to_string(5 * j) + " " + (21 * j + i == v ? std::to_string(z) : "0") + "\n";
+      out += std::to_string(5 * i) + " " + std::to_string(5 * j) + " " + (21 * j + i == v ? std::to_string(z) : "0") +
+             "\n";
   for (int j = 0; j < 20; ++j)
     for (int i = 0; i < 20; ++i) {
       const int a = 21 * j + i;

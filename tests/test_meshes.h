@@ -177,8 +177,8 @@ inline double signed_volume(const Mesh& m) {
 /// A door skin: a w × h panel bowed outward (radius `bow_mm` across x) with a handle pocket, an
 /// elliptical recess `depth` deep with semi-axes (a, b) centred at (cx, 0); vertex_mask is 1 in
 /// the pocket (its flat floor and its walls), the region a coater masks.
-inline Mesh door_skin_with_pocket(double w = 240, double h = 160, double edge = 3, double bow_mm = 1500,
-                                  double cx = 30, double a = 40, double b = 18, double depth = 8) {
+inline Mesh door_skin_with_pocket(double w = 240, double h = 160, double edge = 3, double bow_mm = 1500, double cx = 30,
+                                  double a = 40, double b = 18, double depth = 8) {
   Mesh m = grid_plane(w, h, edge);
   m.vertex_mask = Eigen::VectorXd::Zero(m.num_vertices());
   for (Index v = 0; v < m.num_vertices(); ++v) {
@@ -186,8 +186,10 @@ inline Mesh door_skin_with_pocket(double w = 240, double h = 160, double edge = 
     const double e = std::hypot((x - cx) / a, y / b);  // < 1 inside the pocket's rim
     // The recess: a floor at e < 0.6, walls easing up to the rim with a smooth cosine.
     double z = 0;
-    if (e < 0.6) z = -depth;
-    else if (e < 1) z = -depth * 0.5 * (1 + std::cos(std::numbers::pi * (e - 0.6) / 0.4));
+    if (e < 0.6)
+      z = -depth;
+    else if (e < 1)
+      z = -depth * 0.5 * (1 + std::cos(std::numbers::pi * (e - 0.6) / 0.4));
     m.vertices(v, 2) = z - x * x / (2 * bow_mm);
     m.vertex_mask[v] = e < 1 ? 1.0 : 0.0;
   }

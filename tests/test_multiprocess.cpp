@@ -33,16 +33,34 @@ class MultiProcess : public ::testing::Test {
   }
   /// A small job: a 200 mm plate at coarse densities, a few seconds on two cores.
   std::vector<std::string> job(int patches, const std::string& out) const {
-    return {"--sample-spacing", "6", "--gun-spacing", "6", "--levels", "2", "--max-iterations", "60", "--wls-rounds",
-            "1", "--wls-iterations", "30", "--dense-factor", "0", "--patches", std::to_string(patches), "-o", out, "-q"};
+    return {"--sample-spacing",
+            "6",
+            "--gun-spacing",
+            "6",
+            "--levels",
+            "2",
+            "--max-iterations",
+            "60",
+            "--wls-rounds",
+            "1",
+            "--wls-iterations",
+            "30",
+            "--dense-factor",
+            "0",
+            "--patches",
+            std::to_string(patches),
+            "-o",
+            out,
+            "-q"};
   }
   std::unique_ptr<Process> worker(int domain, const std::string& id) const {
-    return start({"worker", "--domain", std::to_string(domain), "--id", id, "--threads", "1", "--idle-exit", "60", "-q"},
-                 dir_ + "/" + id + ".log");
+    return start(
+        {"worker", "--domain", std::to_string(domain), "--id", id, "--threads", "1", "--idle-exit", "60", "-q"},
+        dir_ + "/" + id + ".log");
   }
   std::unique_ptr<Process> coordinator(int domain, int patches, int min_workers, const std::string& out) const {
-    std::vector<std::string> args{"coordinator", dir_ + "/plane.ply", "--domain", std::to_string(domain), "--min-workers",
-                                  std::to_string(min_workers), "--worker-wait", "60"};
+    std::vector<std::string> args{"coordinator",   dir_ + "/plane.ply",         "--domain",      std::to_string(domain),
+                                  "--min-workers", std::to_string(min_workers), "--worker-wait", "60"};
     const std::vector<std::string> j = job(patches, dir_ + "/" + out);
     args.insert(args.end(), j.begin(), j.end());
     return start(args, dir_ + "/" + out + ".log");
@@ -121,8 +139,8 @@ TEST_F(MultiProcess, AWorkerKilledMidJobIsReplacedAndTheCoverIsTheSame) {
 TEST_F(MultiProcess, BothWorkersStoppedForFiveSecondsStillFinishTheJob) {
   auto w1 = worker(194, "s1");
   auto w2 = worker(194, "s2");
-  std::vector<std::string> args{"coordinator", dir_ + "/plane.ply", "--domain", "194", "--min-workers", "2",
-                                "--worker-wait", "30"};
+  std::vector<std::string> args{"coordinator", dir_ + "/plane.ply", "--domain", "194", "--min-workers",
+                                "2",           "--worker-wait",     "30"};
   const std::vector<std::string> j = job(4, dir_ + "/dds");
   args.insert(args.end(), j.begin(), j.end());
   auto c = start(args, dir_ + "/dds.log");

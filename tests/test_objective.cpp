@@ -1,9 +1,8 @@
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <numeric>
-
-#include <omp.h>
 
 #include "sprayplan/coating.h"
 #include "sprayplan/guns.h"
@@ -106,7 +105,8 @@ void check_gradient(const Mesh& mesh, std::uint64_t seed) {
   Random rng(seed);
   Eigen::VectorXd d(n), t(n), S(m), w(m), bg(m);
   for (Index j = 0; j < n; ++j) d[j] = 35 + 27 * rng.uniform(), t[j] = 0.1 + 0.5 * rng.uniform();
-  for (Index i = 0; i < m; ++i) S[i] = 0.8 + 0.4 * rng.uniform(), w[i] = 0.5 + rng.uniform(), bg[i] = 0.1 * rng.uniform();
+  for (Index i = 0; i < m; ++i)
+    S[i] = 0.8 + 0.4 * rng.uniform(), w[i] = 0.5 + rng.uniform(), bg[i] = 0.1 * rng.uniform();
   // The double kernel: the float one's Z steps by its rounding (1e-7 of a pair's f) as d
   // moves, which differences over 1e-4 mm would read as slope; it is held to the double one below.
   ObjectiveOptions in_double;
@@ -241,7 +241,8 @@ TEST(Objective, SinglePrecisionKernelStaysWithinItsBudget) {
   Random rng(5);
   Eigen::VectorXd d(n), t(n), S(m), w(m), bg(m);
   for (Index j = 0; j < n; ++j) d[j] = 33 + 31 * rng.uniform(), t[j] = 0.1 + 0.5 * rng.uniform();
-  for (Index i = 0; i < m; ++i) S[i] = 0.8 + 0.4 * rng.uniform(), w[i] = 0.5 + rng.uniform(), bg[i] = 0.05 * rng.uniform();
+  for (Index i = 0; i < m; ++i)
+    S[i] = 0.8 + 0.4 * rng.uniform(), w[i] = 0.5 + rng.uniform(), bg[i] = 0.05 * rng.uniform();
   ObjectiveOptions in_double;
   in_double.single_precision = false;
   Objective fo(p.model, p.samples.position, p.samples.normal, S, p.base, p.dir, p.pairs, ObjectiveOptions{});
@@ -257,7 +258,9 @@ TEST(Objective, SinglePrecisionKernelStaysWithinItsBudget) {
   const GunState guns{p.base, p.dir, d, t};
   const Eigen::VectorXd exact = simulate_thickness(p.model, p.samples.position, p.samples.normal, guns, p.pairs);
   const Eigen::VectorXd af = fo.thickness(d, t), ad = dob.thickness(d, t);
-  auto rel = [](const Eigen::VectorXd& x, const Eigen::VectorXd& ref) { return ((x - ref).array().abs() / ref.array().abs()).maxCoeff(); };
+  auto rel = [](const Eigen::VectorXd& x, const Eigen::VectorXd& ref) {
+    return ((x - ref).array().abs() / ref.array().abs()).maxCoeff();
+  };
   EXPECT_LT(rel(ad - bg, exact), 1e-5);
   EXPECT_LT(rel(af - bg, exact), 1e-5);
   // The float kernel against the double one: its own rounding only.

@@ -2,8 +2,8 @@
 
 #include <set>
 
-#include "sprayplan/partition.h"
 #include "sprayplan/error.h"
+#include "sprayplan/partition.h"
 #include "sprayplan/shapes.h"
 
 namespace sprayplan {

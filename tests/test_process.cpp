@@ -47,8 +47,9 @@ TEST(Process, ToleranceBandSharesAndMaskDeposit) {
 TEST(Process, PlanReportsWhichInputsGaveQAndTheQualitySheet) {
   const std::string dir = test::scratch_dir("process_cli");
   write_ply(dir + "/plate.ply", test::grid_plane(80, 80, 5));
-  const test::CliRun run = test::run_cli("plan " + dir + "/plate.ply -o " + dir + "/o --levels 2 --feed-rate 12 --solids 0.4 "
-                                         "--transfer-efficiency 0.7 --tolerance 5 --density 1.4 -q",
+  const test::CliRun run = test::run_cli("plan " + dir + "/plate.ply -o " + dir +
+                                             "/o --levels 2 --feed-rate 12 --solids 0.4 "
+                                             "--transfer-efficiency 0.7 --tolerance 5 --density 1.4 -q",
                                          dir);
   ASSERT_EQ(run.status, 0) << run.err;
   const auto rep = nlohmann::json::parse(test::slurp(dir + "/o/report.json"));
@@ -69,7 +70,8 @@ TEST(Process, PlanReportsWhichInputsGaveQAndTheQualitySheet) {
   // About the target over the plate's area lands on it: 80 × 80 mm² × 1 mm.
   EXPECT_NEAR(deposited, 6400, 0.05 * 6400);
 
-  const test::CliRun both = test::run_cli("plan " + dir + "/plate.ply -o " + dir + "/b --flow-rate 40 --feed-rate 12 --solids 0.4", dir);
+  const test::CliRun both =
+      test::run_cli("plan " + dir + "/plate.ply -o " + dir + "/b --flow-rate 40 --feed-rate 12 --solids 0.4", dir);
   EXPECT_EQ(both.status, 2);
   EXPECT_EQ(both.err_lines(), 1);
   EXPECT_NE(both.err.find("give one"), std::string::npos);
@@ -88,10 +90,13 @@ TEST(Process, CalibrationFileSetsTheModel) {
     p << "theta_deg,h\n";
     for (int i = 0; i <= 300; ++i) p << 20.0 * i / 300 << "," << std::pow(1 - std::pow(i / 300.0, 2), 2) << "\n";
   }
-  std::ofstream(dir + "/calibration.json") << R"({"flow_rate_mm3_per_s": 42.5, "opening_angle_deg": 20, "profile_csv": "profile.csv"})";
+  std::ofstream(dir + "/calibration.json")
+      << R"({"flow_rate_mm3_per_s": 42.5, "opening_angle_deg": 20, "profile_csv": "profile.csv"})";
   write_ply(dir + "/plate.ply", test::grid_plane(60, 60, 5));
-  const test::CliRun run = test::run_cli(
-      "plan " + dir + "/plate.ply -o " + dir + "/o --solver none --dense-factor 0 --calibration " + dir + "/calibration.json -q", dir);
+  const test::CliRun run =
+      test::run_cli("plan " + dir + "/plate.ply -o " + dir + "/o --solver none --dense-factor 0 --calibration " + dir +
+                        "/calibration.json -q",
+                    dir);
   ASSERT_EQ(run.status, 0) << run.err;
   const auto rep = nlohmann::json::parse(test::slurp(dir + "/o/report.json"));
   EXPECT_DOUBLE_EQ(rep["deposition"]["flow_rate_mm3_per_s"].get<double>(), 42.5);

@@ -30,9 +30,7 @@ TEST(Reach, AGrazingPointIsReachedOnlyUnderAThresholdBelowItsRate) {
   const double f_b = model.influence(sb, mb, g, a), nominal = nominal_influence(model, 48.75);
   ASSERT_GT(f_b, 0);
   EXPECT_LT(f_b, 0.1 * nominal);  // a few percent of the nominal rate: grazing
-  auto reach = [&](double min) {
-    return reachable_samples(model, pos, nor, base, dir, lo, hi, 32.5, 65, pairs, min);
-  };
+  auto reach = [&](double min) { return reachable_samples(model, pos, nor, base, dir, lo, hi, 32.5, 65, pairs, min); };
   EXPECT_EQ(reach(0), (std::vector<std::uint8_t>{1, 1}));
   EXPECT_EQ(reach(0.999 * f_b), (std::vector<std::uint8_t>{1, 1}));
   EXPECT_EQ(reach(1.001 * f_b), (std::vector<std::uint8_t>{1, 0}));

@@ -105,9 +105,9 @@ TEST(RealParts, AClosedBoxIsCoatedAtItsEdgesAsOnItsFaces) {
   EXPECT_GT(rep["counts"]["guns_on_strip"].get<int>(), 300);  // 12 edges × 2 sides × 120 mm, R wide
   EXPECT_LT(rep["stats"]["all"]["mean_abs_rel_error"].get<double>(), 0.007);
   EXPECT_LT(rep["stats"]["all"]["max_abs_rel_error"].get<double>(), 0.05);
-  const test::CliRun old = run_cli(std::string("plan ") + dir + "/box.obj -o " + dir + "/old" + kFast +
-                                       "--no-crease-strips --neighbour-angle 180",
-                                   dir);
+  const test::CliRun old = run_cli(
+      std::string("plan ") + dir + "/box.obj -o " + dir + "/old" + kFast + "--no-crease-strips --neighbour-angle 180",
+      dir);
   ASSERT_EQ(old.status, 0) << old.err;
   const nlohmann::json before = nlohmann::json::parse(test::slurp(dir + "/old/report.json"));
   EXPECT_EQ(before["counts"]["guns_on_strip"], 0);

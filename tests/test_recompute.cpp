@@ -77,12 +77,15 @@ double recompute(const std::string& mesh_path, const std::string& dir, double* w
   const Mesh mesh = load_mesh(mesh_path, lo);
   const double gamma = rep["deposition"]["opening_angle_deg"], q = rep["deposition"]["flow_rate_mm3_per_s"];
   const double tol = rep["visibility"]["hit_tolerance_mm"];
-  const std::vector<double> th = rep["deposition"]["profile"]["theta_deg"], h = rep["deposition"]["profile"]["h_per_sr"];
-  const std::vector<double> im = rep["deposition"]["efficiency"]["impact_deg"], z = rep["deposition"]["efficiency"]["zeta"];
+  const std::vector<double> th = rep["deposition"]["profile"]["theta_deg"],
+                            h = rep["deposition"]["profile"]["h_per_sr"];
+  const std::vector<double> im = rep["deposition"]["efficiency"]["impact_deg"],
+                            z = rep["deposition"]["efficiency"]["zeta"];
   std::vector<std::string> gh, sh;
   const auto guns = read_csv(dir + "/guns.csv", gh);
   const auto samples = read_csv(dir + "/samples.csv", sh);
-  const size_t bx = column(gh, "base_x"), nx = column(gh, "dir_x"), dc = column(gh, "distance_mm"), tc = column(gh, "time_s");
+  const size_t bx = column(gh, "base_x"), nx = column(gh, "dir_x"), dc = column(gh, "distance_mm"),
+               tc = column(gh, "time_s");
   const size_t sx = column(sh, "x"), mx = column(sh, "nx"), ac = column(sh, "thickness_mm");
   int match = 0;
   *worst_rel = 0;
@@ -111,8 +114,10 @@ double recompute(const std::string& mesh_path, const std::string& dir, double* w
 TEST(Recompute, PlaneFromMeshGunsAndReport) {
   const std::string dir = test::scratch_dir("recompute_plane");
   ASSERT_EQ(test::run_cli("generate plane --edge-length 10 -o " + dir + "/plane.ply", dir).status, 0);
-  const test::CliRun r = test::run_cli("plan " + dir + "/plane.ply -o " + dir + "/out --sample-spacing 8 --gun-spacing 9 "
-                                       "--levels 2 --max-iterations 30 --wls-rounds 1 --dense-factor 0 -q", dir);
+  const test::CliRun r = test::run_cli("plan " + dir + "/plane.ply -o " + dir +
+                                           "/out --sample-spacing 8 --gun-spacing 9 "
+                                           "--levels 2 --max-iterations 30 --wls-rounds 1 --dense-factor 0 -q",
+                                       dir);
   ASSERT_EQ(r.status, 0) << r.err;
   double worst = 0;
   EXPECT_EQ(recompute(dir + "/plane.ply", dir + "/out", &worst), 1.0) << "worst relative difference " << worst;
@@ -125,8 +130,11 @@ TEST(Recompute, UChannelWithOcclusionAndFlip) {
   Mesh channel = test::u_channel(30, 40, 60, 5);
   flip_orientation(channel);
   write_ply(dir + "/channel.ply", channel);
-  const test::CliRun r = test::run_cli("plan " + dir + "/channel.ply --flip -o " + dir + "/out --sample-spacing 6 "
-                                       "--gun-spacing 7 --levels 1 --max-iterations 20 --wls-rounds 0 --dense-factor 0 -q", dir);
+  const test::CliRun r =
+      test::run_cli("plan " + dir + "/channel.ply --flip -o " + dir +
+                        "/out --sample-spacing 6 "
+                        "--gun-spacing 7 --levels 1 --max-iterations 20 --wls-rounds 0 --dense-factor 0 -q",
+                    dir);
   ASSERT_EQ(r.status, 0) << r.err;
   double worst = 0;
   // Embree works in float: a pair grazing an occluder's edge may flip; allow one sample in 200.

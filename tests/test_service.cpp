@@ -35,8 +35,10 @@ class Service : public ::testing::Test {
   }
   /// The plan options of a small job (the MultiProcess tests' plate).
   static std::vector<std::string> job(int patches) {
-    return {"--sample-spacing", "6", "--gun-spacing", "6", "--levels", "2", "--max-iterations", "60", "--wls-rounds",
-            "1", "--wls-iterations", "30", "--dense-factor", "0", "--patches", std::to_string(patches)};
+    return {"--sample-spacing", "6", "--gun-spacing",    "6",
+            "--levels",         "2", "--max-iterations", "60",
+            "--wls-rounds",     "1", "--wls-iterations", "30",
+            "--dense-factor",   "0", "--patches",        std::to_string(patches)};
   }
   Process& serve(int domain, const std::vector<std::string>& extra = {}, const std::string& log = "serve") {
     std::vector<std::string> a{"serve", "--domain", std::to_string(domain), "--state-dir", dir_ + "/state"};
@@ -53,8 +55,9 @@ class Service : public ::testing::Test {
   }
   std::unique_ptr<Process> submit(int domain, const std::string& id, int patches, bool wait,
                                   const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> a{"submit", dir_ + "/plane.ply", "--domain", std::to_string(domain), "-o",
-                               dir_ + "/out-" + id, "--job-id", id, "-q", "--timeout", "120"};
+    std::vector<std::string> a{"submit", dir_ + "/plane.ply", "--domain", std::to_string(domain),
+                               "-o",     dir_ + "/out-" + id, "--job-id", id,
+                               "-q",     "--timeout",         "120"};
     if (wait) a.push_back("--wait");
     const std::vector<std::string> j = job(patches);
     a.insert(a.end(), j.begin(), j.end());
@@ -168,7 +171,8 @@ TEST_F(Service, KilledMidJobAndRestartedItReusesTheFinishedPatchesAndGivesTheSam
   EXPECT_GE(r["distribution"]["patches_reused"].get<int>(), 1);
   EXPECT_GE(r["distribution"]["patches_reused"].get<int>(), kept);
   EXPECT_EQ(test::slurp(dir_ + "/out-resume/guns.csv"), reference(4));
-  std::printf("killed after %d of 4 patches; the restart reused %d\n", kept, r["distribution"]["patches_reused"].get<int>());
+  std::printf("killed after %d of 4 patches; the restart reused %d\n", kept,
+              r["distribution"]["patches_reused"].get<int>());
 }
 
 TEST_F(Service, CancelTakesAQueuedJobOffTheQueueAndStopsARunningOneWithinTwoSeconds) {

@@ -18,10 +18,9 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr Shape kAllShapes[] = {Shape::kPlane,  Shape::kCylinder,         Shape::kSphere,
-                                Shape::kSaddle, Shape::kInteriorCylinder, Shape::kInteriorSphere,
-                                Shape::kHill,   Shape::kBpillar,          Shape::kHat,
-                                Shape::kRibLip};
+constexpr Shape kAllShapes[] = {
+    Shape::kPlane,          Shape::kCylinder, Shape::kSphere,  Shape::kSaddle, Shape::kInteriorCylinder,
+    Shape::kInteriorSphere, Shape::kHill,     Shape::kBpillar, Shape::kHat,    Shape::kRibLip};
 
 // The hat's section length (shapes.h), from its sharp-corner dimensions: each fillet of radius r
 // turning by τ replaces 2·r·tan(τ/2) of straight line by an arc r·τ.
@@ -32,7 +31,8 @@ double hat_section_mm(double height, double draft_deg, double r) {
 
 // Plate, rib (walls, top, two ends; no bottom) and lip (a closed 2 mm slab), shapes.h.
 double rib_lip_area_mm2(double rib_height) {
-  return 300.0 * 200.0 + (2 * 240 * rib_height + 240 * 2 + 2 * 2 * rib_height) + (2 * 200 * 60 + 2 * 200 * 2 + 2 * 60 * 2);
+  return 300.0 * 200.0 + (2 * 240 * rib_height + 240 * 2 + 2 * 2 * rib_height) +
+         (2 * 200 * 60 + 2 * 200 * 2 + 2 * 60 * 2);
 }
 
 // Area of z = (x² − y²)/300 over [-100, 100]²: the inner integral over y in closed form, the outer
@@ -260,7 +260,10 @@ TEST_P(EveryShape, AreaMatchesTheExactSurface) {
   const Shape shape = GetParam();
   const double area = surface_area(generate_shape(shape));
   // The hat's fillet arcs are polygons of about 2.5 mm chords (0.06 % short); rib-lip is planar.
-  const double tolerance = shape == Shape::kBpillar ? 0.03 : shape == Shape::kHat ? 0.002 : shape == Shape::kRibLip ? 1e-9 : 0.01;
+  const double tolerance = shape == Shape::kBpillar  ? 0.03
+                           : shape == Shape::kHat    ? 0.002
+                           : shape == Shape::kRibLip ? 1e-9
+                                                     : 0.01;
   EXPECT_NEAR(area / expected_area_mm2(shape), 1.0, tolerance) << shape_name(shape) << ": " << area << " mm²";
   RecordProperty("area_mm2", std::to_string(area));
 }
@@ -558,7 +561,8 @@ TEST(RibLip, ThreeCleanComponentsOfTheExactArea) {
     std::vector<char> seen;
     std::vector<Index> sizes;
     for (Index f = 0; f < mesh.num_faces(); ++f)
-      if (f >= static_cast<Index>(seen.size()) || !seen[static_cast<size_t>(f)]) sizes.push_back(connected_faces(topo, f, &seen));
+      if (f >= static_cast<Index>(seen.size()) || !seen[static_cast<size_t>(f)])
+        sizes.push_back(connected_faces(topo, f, &seen));
     EXPECT_EQ(sizes.size(), 3u) << h;
     // Rows √3/2·h apart across a 2 mm face: right triangles of at least atan(2 / 2.17) = 43° at
     // h = 2.5, 21° at h = 6.
@@ -580,7 +584,8 @@ TEST(RibLip, HeightsMoveTheRibAndTheLip) {
   double down = 0, up_lip = 0, up_rib = 0;
   for (Index f = 0; f < mesh.num_faces(); ++f) {
     const Eigen::Vector3d c = (mesh.corner(f, 0) + mesh.corner(f, 1) + mesh.corner(f, 2)) / 3;
-    const double area = 0.5 * (mesh.corner(f, 1) - mesh.corner(f, 0)).cross(mesh.corner(f, 2) - mesh.corner(f, 0)).norm();
+    const double area =
+        0.5 * (mesh.corner(f, 1) - mesh.corner(f, 0)).cross(mesh.corner(f, 2) - mesh.corner(f, 0)).norm();
     if (normals(f, 2) < -0.5) {
       ASSERT_NEAR(c.z(), 12, 1e-12);
       down += area;

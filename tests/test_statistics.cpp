@@ -37,8 +37,10 @@ TEST(Statistics, BoundaryDistanceOnPlaneAndClosedMesh) {
   for (int i = 0; i < 500; ++i) {
     const double expected = std::min(100 - std::abs(pts(i, 0)), 50 - std::abs(pts(i, 1)));
     EXPECT_NEAR(d[i], expected, 1e-9);
-    if (expected <= 16) EXPECT_NEAR(capped[i], expected, 1e-9);
-    else EXPECT_TRUE(std::isinf(capped[i]));
+    if (expected <= 16)
+      EXPECT_NEAR(capped[i], expected, 1e-9);
+    else
+      EXPECT_TRUE(std::isinf(capped[i]));
   }
   const std::vector<std::uint8_t> interior = interior_mask(d, 16);
   for (int i = 0; i < 500; ++i) EXPECT_EQ(interior[i], d[i] > 16 ? 1 : 0);

@@ -2,8 +2,8 @@
 // of a U-channel, a plate shadowed by an overhang and a coarse B-pillar, at least 99.99 % of the
 // candidate pairs agree, at least 99.99 % of the pairs Embree finds occluded are occluded for
 // EGL too, and the thickness differs by less than 1 % at 99.9 % of the samples (the sheet parts
-// of issue 12 are in test_visibility_agreement.cpp). Coarser samples and guns than the defaults keep the file fast; the geometry is the
-// real kinds. Skipped only where no EGL display exists at all.
+// of issue 12 are in test_visibility_agreement.cpp). Coarser samples and guns than the defaults keep the file fast; the
+// geometry is the real kinds. Skipped only where no EGL display exists at all.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -135,7 +135,8 @@ TEST_F(EglVisibility, DescriptionNamesTheRenderer) {
 TEST_F(EglVisibility, AgreesWithEmbreeOnBasicShapes) {
   ShapeOptions so;
   so.edge_length_mm = 5;
-  for (Shape shape : {Shape::kPlane, Shape::kSphere, Shape::kSaddle, Shape::kInteriorCylinder, Shape::kInteriorSphere}) {
+  for (Shape shape :
+       {Shape::kPlane, Shape::kSphere, Shape::kSaddle, Shape::kInteriorCylinder, Shape::kInteriorSphere}) {
     const test::AgreementScene s = make_scene(generate_shape(shape, so), 5, 10);
     auto egl = make_egl_backend(s.mesh);
     expect_agreement(compare(s, *egl, std::string(shape_name(shape))), std::string(shape_name(shape)));

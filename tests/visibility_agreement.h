@@ -106,7 +106,8 @@ inline std::vector<std::pair<Index, Index>> pairs_missing(const PairSet& a, cons
   for (Index j = 0; j < a.num_guns(); ++j) {
     diff.clear();
     std::set_difference(a.samples.begin() + a.offsets[j], a.samples.begin() + a.offsets[j + 1],
-                        b.samples.begin() + b.offsets[j], b.samples.begin() + b.offsets[j + 1], std::back_inserter(diff));
+                        b.samples.begin() + b.offsets[j], b.samples.begin() + b.offsets[j + 1],
+                        std::back_inserter(diff));
     for (Index i : diff) out.emplace_back(j, i);
   }
   return out;
@@ -118,7 +119,8 @@ inline bool exactly_visible(const Mesh& mesh, const Eigen::Vector3d& g, const Ei
   if (!(len > tol)) return true;
   const Eigen::Vector3d dir = (s - g) / len;
   for (Index f = 0; f < mesh.num_faces(); ++f)
-    if (ray_triangle_distance(g, dir, mesh.corner(f, 0), mesh.corner(f, 1), mesh.corner(f, 2)) < len - tol) return false;
+    if (ray_triangle_distance(g, dir, mesh.corner(f, 0), mesh.corner(f, 1), mesh.corner(f, 2)) < len - tol)
+      return false;
   return true;
 }
 
@@ -168,15 +170,19 @@ inline void print_agreement(const Agreement& a, const std::string& label) {
   std::printf(
       "[ agree    ] %-16s %6d guns %6d samples %8lld candidates, Embree occludes %7lld; disagree %lld (%lld only "
       "Embree-visible, %lld only EGL-visible; the exact test sides with EGL in %lld): pairs %.4f %%, occluded %.4f %%, "
-      "thickness within 1 %% at %.3f %% (worst %.2f %%); %.0f triangles and %.0f slivers a view, %lld pairs refined (%.2f "
-      "%%), %lld outside views; Embree %.3f s (%.0f guns/s), EGL %.3f s (%.0f guns/s: cull %.2f, submit %.2f, wait %.2f, "
+      "thickness within 1 %% at %.3f %% (worst %.2f %%); %.0f triangles and %.0f slivers a view, %lld pairs refined "
+      "(%.2f "
+      "%%), %lld outside views; Embree %.3f s (%.0f guns/s), EGL %.3f s (%.0f guns/s: cull %.2f, submit %.2f, wait "
+      "%.2f, "
       "decide %.2f, refine %.2f)\n",
       label.c_str(), static_cast<int>(a.guns), static_cast<int>(a.samples), static_cast<long long>(a.candidates),
       static_cast<long long>(a.embree_occluded()), static_cast<long long>(a.embree_only + a.egl_only),
-      static_cast<long long>(a.embree_only), static_cast<long long>(a.egl_only), static_cast<long long>(a.oracle_with_egl),
-      100 * a.pair_agreement, 100 * a.occluded_agreement, 100 * a.thickness_agreement, 100 * a.worst_thickness,
+      static_cast<long long>(a.embree_only), static_cast<long long>(a.egl_only),
+      static_cast<long long>(a.oracle_with_egl), 100 * a.pair_agreement, 100 * a.occluded_agreement,
+      100 * a.thickness_agreement, 100 * a.worst_thickness,
       a.stats.views ? double(a.stats.triangles_drawn) / double(a.stats.views) : 0.0,
-      a.stats.views ? double(a.stats.thin_faces) / double(a.stats.views) : 0.0, static_cast<long long>(a.stats.pairs_refined),
+      a.stats.views ? double(a.stats.thin_faces) / double(a.stats.views) : 0.0,
+      static_cast<long long>(a.stats.pairs_refined),
       a.stats.pairs_rendered ? 100.0 * double(a.stats.pairs_refined) / double(a.stats.pairs_rendered) : 0.0,
       static_cast<long long>(a.stats.pairs_outside_view), a.embree_seconds, a.guns / std::max(1e-9, a.embree_seconds),
       a.egl_seconds, a.guns / std::max(1e-9, a.egl_seconds), a.stats.cull_seconds, a.stats.submit_seconds,

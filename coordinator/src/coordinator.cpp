@@ -1,22 +1,22 @@
 #include "sprayplan/dist/coordinator.h"
-#include "sprayplan/stopwatch.h"
 
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <map>
-#include <numeric>
 #include <cstdio>
 #include <exception>
+#include <map>
+#include <numeric>
 #include <set>
 
-#include "sprayplan/error.h"
-#include "sprayplan/objective.h"
 #include "sprayplan/dist/decomposition.h"
 #include "sprayplan/dist/scheduler.h"
+#include "sprayplan/error.h"
+#include "sprayplan/objective.h"
 #include "sprayplan/statistics.h"
+#include "sprayplan/stopwatch.h"
 
 namespace sprayplan::dist {
 
@@ -58,15 +58,24 @@ SolveSettings settings_of(const PlanOptions& o, const DepositionModel& m) {
 
 bool CoordinatorOptions::validate(std::string* error) const {
   std::string why;
-  if (patches < 1 || patches > 4096) why = "patches must lie in [1, 4096], got " + std::to_string(patches);
-  else if (min_workers < 1) why = "min_workers must be >= 1, got " + std::to_string(min_workers);
-  else if (!(worker_wait_s > 0)) why = "worker_wait_s must be > 0";
-  else if (!(patch_timeout_s >= 0)) why = "patch_timeout_s must be >= 0";
-  else if (global_iterations < 0) why = "global_iterations must be >= 0";
-  else if (overlap < 1 || overlap > 4) why = "overlap must lie in [1, 4], got " + std::to_string(overlap);
-  else if (!(ack_timeout_s > 0 && ack_timeout_s <= 3600)) why = "ack_timeout_s must lie in (0, 3600] s";
-  else if (job_id.size() > 200) why = "job_id must be at most 200 bytes";
-  else if (job_id.find('~') != std::string::npos) why = "job_id must not contain '~' (it separates the content hash)";
+  if (patches < 1 || patches > 4096)
+    why = "patches must lie in [1, 4096], got " + std::to_string(patches);
+  else if (min_workers < 1)
+    why = "min_workers must be >= 1, got " + std::to_string(min_workers);
+  else if (!(worker_wait_s > 0))
+    why = "worker_wait_s must be > 0";
+  else if (!(patch_timeout_s >= 0))
+    why = "patch_timeout_s must be >= 0";
+  else if (global_iterations < 0)
+    why = "global_iterations must be >= 0";
+  else if (overlap < 1 || overlap > 4)
+    why = "overlap must lie in [1, 4], got " + std::to_string(overlap);
+  else if (!(ack_timeout_s > 0 && ack_timeout_s <= 3600))
+    why = "ack_timeout_s must lie in (0, 3600] s";
+  else if (job_id.size() > 200)
+    why = "job_id must be at most 200 bytes";
+  else if (job_id.find('~') != std::string::npos)
+    why = "job_id must not contain '~' (it separates the content hash)";
   if (why.empty()) return true;
   if (error) *error = why;
   return false;
@@ -78,7 +87,8 @@ Coordinator::Coordinator(CoordinatorTransport& transport, CoordinatorOptions opt
 PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
   std::string why;
   if (!options_.validate(&why)) throw usage_error("invalid coordinator options: " + why);
-  if (o.solver == SolverKind::kNone) throw usage_error("a distributed run needs a solver (lbfgsb or descent), not none");
+  if (o.solver == SolverKind::kNone)
+    throw usage_error("a distributed run needs a solver (lbfgsb or descent), not none");
   const auto t_start = Clock::now();
   PlanSetup setup = prepare_plan(std::move(mesh), o, progress);
   PlanResult& r = setup.result;
@@ -255,7 +265,8 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
                 "patch " + std::to_string(res->patch_id) + " done by worker " + res->worker_id + line});
     }
   }
-  if (scheduler.first_assignment()) dr.worker_wait_s = std::chrono::duration<double>(*scheduler.first_assignment() - t_patches).count();
+  if (scheduler.first_assignment())
+    dr.worker_wait_s = std::chrono::duration<double>(*scheduler.first_assignment() - t_patches).count();
   dr.reassignments = scheduler.reassignments();
   dr.duplicate_results = scheduler.duplicates();
   transport_.end_job(job.job_id);
@@ -280,8 +291,8 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
   global.guns = n;
   if (np > 1 && options_.global_iterations > 0) {
     notice(progress, "global descent");
-    const PairSet pairs =
-        compute_visibility(index, finest.base, finest.direction, d, vis, *setup.backend, &global.visibility, finest.interval);
+    const PairSet pairs = compute_visibility(index, finest.base, finest.direction, d, vis, *setup.backend,
+                                             &global.visibility, finest.interval);
     global.pairs = pairs.size();
     Objective obj(*r.model, r.samples.points.position, r.samples.points.normal, r.samples.target_mm, finest.base,
                   finest.direction, pairs, oo);
@@ -301,12 +312,13 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     if (options_.global_wls_rounds > 0) {
       HierarchyOptions h = o.hierarchy();
       h.wls_max_iterations = options_.global_iterations;
-      const WlsOutcome wls = weighted_rounds(
-          obj, d, t, r.samples.interior, obj.weights(), global.solve, options_.global_wls_rounds, h, bounds,
-          [&](int round, const IterationRecord& rec) {
-            if (progress) progress({"global wls", nlev - 1, nlev, round, rec.iteration, rec.terms.z, 0});
-            return true;
-          });
+      const WlsOutcome wls =
+          weighted_rounds(obj, d, t, r.samples.interior, obj.weights(), global.solve, options_.global_wls_rounds, h,
+                          bounds, [&](int round, const IterationRecord& rec) {
+                            if (progress)
+                              progress({"global wls", nlev - 1, nlev, round, rec.iteration, rec.terms.z, 0});
+                            return true;
+                          });
       dr.global_wls = wls.rounds;
       dr.global_kept_round = wls.kept_round;
     }
@@ -329,7 +341,8 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     for (Index i = 0; i < m; ++i) mine[i] = dec.sample_owner[i] == p;
     dr.patch[p].owned = error_stats(r.samples.rel_error, mine);
   }
-  std::vector<std::uint8_t> band = near_other_owner(r.samples.points.position, dec.sample_owner, o.footprint_radius_mm());
+  std::vector<std::uint8_t> band =
+      near_other_owner(r.samples.points.position, dec.sample_owner, o.footprint_radius_mm());
   for (Index i = 0; i < m; ++i) band[i] = band[i] && r.samples.interior[i];
   dr.seam_band = error_stats(r.samples.rel_error, band);
   dr.sample_patch = dec.sample_owner;

@@ -116,7 +116,8 @@ Decomposition decompose(PlanSetup& setup, const SampleIndex& index, const PlanOp
   po.parts = np;
   po.face_work = Eigen::VectorXd::Zero(r.mesh.num_faces());
   for (Index j = 0; j < n; ++j)
-    po.face_work[finest.workpiece_face[j]] += static_cast<double>(finest_pairs.offsets[j + 1] - finest_pairs.offsets[j]);
+    po.face_work[finest.workpiece_face[j]] +=
+        static_cast<double>(finest_pairs.offsets[j + 1] - finest_pairs.offsets[j]);
   const std::vector<Index> part = partition_faces(r.mesh, r.topology, po, &dec.partition);
   dec.sample_owner.resize(static_cast<size_t>(m));
   for (Index i = 0; i < m; ++i) dec.sample_owner[i] = part[samples.points.face[i]];

@@ -6,17 +6,24 @@ namespace sprayplan::dist {
 
 namespace {
 
-double seconds_between(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+double seconds_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
 
 }  // namespace
 
 bool SchedulerPolicy::validate(std::string* error) const {
   std::string why;
-  if (min_workers < 1) why = "min_workers must be >= 1, got " + std::to_string(min_workers);
-  else if (!(worker_wait_s > 0)) why = "worker_wait_s must be > 0";
-  else if (!(patch_timeout_s >= 0)) why = "patch_timeout_s must be >= 0";
-  else if (!(ack_timeout_s > 0 && ack_timeout_s <= 3600)) why = "ack_timeout_s must lie in (0, 3600]";
-  else if (max_attempts < 1) why = "max_attempts must be >= 1, got " + std::to_string(max_attempts);
+  if (min_workers < 1)
+    why = "min_workers must be >= 1, got " + std::to_string(min_workers);
+  else if (!(worker_wait_s > 0))
+    why = "worker_wait_s must be > 0";
+  else if (!(patch_timeout_s >= 0))
+    why = "patch_timeout_s must be >= 0";
+  else if (!(ack_timeout_s > 0 && ack_timeout_s <= 3600))
+    why = "ack_timeout_s must lie in (0, 3600]";
+  else if (max_attempts < 1)
+    why = "max_attempts must be >= 1, got " + std::to_string(max_attempts);
   if (why.empty()) return true;
   if (error) *error = why;
   return false;
@@ -121,7 +128,8 @@ std::vector<Assignment> PatchScheduler::step(const std::vector<WorkerInfo>& work
 
 PatchScheduler::Verdict PatchScheduler::on_result(const PatchResult& r, bool valid, Clock::time_point) {
   if (failed() || cancelled_) return Verdict::kIgnored;
-  if (r.job_id != job_id_ || r.patch_id < 0 || r.patch_id >= static_cast<int>(patches_.size())) return Verdict::kIgnored;
+  if (r.job_id != job_id_ || r.patch_id < 0 || r.patch_id >= static_cast<int>(patches_.size()))
+    return Verdict::kIgnored;
   Patch& p = patches_[r.patch_id];
   passed_over_.erase(r.worker_id);  // it answers
   if (p.phase == Phase::kDone) {

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <utility>
 #include <sstream>
+#include <utility>
 
 #include "sprayplan/keep_out.h"
 #include "sprayplan/stopwatch.h"
@@ -110,8 +110,10 @@ DistanceIntervals admissible_intervals(const SurfaceQuery& query, const Points& 
     summary->dropped = summary->shortened = 0;
     const double full = o.distance_max_mm - o.distance_min_mm;
     for (Index j = 0; j < n; ++j) {
-      if (out.lo_mm[j] > out.hi_mm[j]) ++summary->dropped;
-      else if (out.hi_mm[j] - out.lo_mm[j] < full - 1e-9) ++summary->shortened;
+      if (out.lo_mm[j] > out.hi_mm[j])
+        ++summary->dropped;
+      else if (out.hi_mm[j] - out.lo_mm[j] < full - 1e-9)
+        ++summary->shortened;
     }
     summary->seconds = seconds_since(t0);
   }

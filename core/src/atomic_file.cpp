@@ -17,8 +17,8 @@ namespace {
 thread_local CommitGroup* g_current = nullptr;
 
 Error write_error(const std::string& path, int err) {
-  return environment_error("cannot write '" + path + "': " +
-                           (err ? std::string(std::strerror(err)) : std::string("write failed")) +
+  return environment_error("cannot write '" + path +
+                           "': " + (err ? std::string(std::strerror(err)) : std::string("write failed")) +
                            (err == ENOSPC || err == EDQUOT ? " (the disk is full)" : ""));
 }
 
@@ -48,7 +48,8 @@ std::string atomic_temp_path(const std::string& path) {
 
 AtomicFile::AtomicFile(std::string path) : path_(std::move(path)), temp_(atomic_temp_path(path_)) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path_, ec)) throw environment_error("cannot write '" + path_ + "': it is a directory");
+  if (std::filesystem::is_directory(path_, ec))
+    throw environment_error("cannot write '" + path_ + "': it is a directory");
   file_ = std::fopen(temp_.c_str(), "wb");
   if (!file_) throw write_error(path_, errno);
 }

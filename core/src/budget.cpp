@@ -123,8 +123,9 @@ BudgetEstimate estimate_budget(const Mesh& mesh, const MeshTopology& topo, const
   b.bytes = resident + std::max(kBytesPerSolvePair * b.pairs_solve, kBytesPerFinalPair * b.pairs_final);
 
   if (b.largest_extent_mm < 2 * b.footprint_radius_mm) {
-    b.warnings.push_back("the part is " + fmt(b.largest_extent_mm) + " mm across, less than one spray footprint (2R = " +
-                         fmt(2 * b.footprint_radius_mm) + " mm): most of the spray misses it and the cover will be poor");
+    b.warnings.push_back("the part is " + fmt(b.largest_extent_mm) +
+                         " mm across, less than one spray footprint (2R = " + fmt(2 * b.footprint_radius_mm) +
+                         " mm): most of the spray misses it and the cover will be poor");
   }
   return b;
 }
@@ -137,11 +138,13 @@ AvailableMemory available_memory() {
   };
   consider(proc_kb("/proc/meminfo", "MemAvailable:"), "MemAvailable in /proc/meminfo");
   const double cg_max = file_number("/sys/fs/cgroup/memory.max"), cg_cur = file_number("/sys/fs/cgroup/memory.current");
-  if (cg_max > 0 && cg_cur >= 0) consider(std::max(0.0, cg_max - cg_cur), "the cgroup's memory.max less memory.current");
+  if (cg_max > 0 && cg_cur >= 0)
+    consider(std::max(0.0, cg_max - cg_cur), "the cgroup's memory.max less memory.current");
   rlimit as{};
   if (getrlimit(RLIMIT_AS, &as) == 0 && as.rlim_cur != RLIM_INFINITY) {
     const double used = std::max(0.0, proc_kb("/proc/self/status", "VmSize:"));
-    consider(std::max(0.0, static_cast<double>(as.rlim_cur) - used), "the address-space limit (ulimit -v) less what is in use");
+    consider(std::max(0.0, static_cast<double>(as.rlim_cur) - used),
+             "the address-space limit (ulimit -v) less what is in use");
   }
   return m;
 }
@@ -177,8 +180,9 @@ BudgetEstimate check_budget(const Mesh& mesh, const MeshTopology& topo, const Pl
   defaults.distance_min_mm = o.distance_min_mm;
   defaults.distance_max_mm = o.distance_max_mm;
   const BudgetEstimate at_defaults = estimate_budget(mesh, topo, defaults);
-  const double default_counts[] = {at_defaults.samples, at_defaults.dense_samples, at_defaults.guns_finest,
-                                   probes_for(at_defaults.boundary_mm, std::min(defaults.sample_spacing_mm, defaults.gun_spacing_mm))};
+  const double default_counts[] = {
+      at_defaults.samples, at_defaults.dense_samples, at_defaults.guns_finest,
+      probes_for(at_defaults.boundary_mm, std::min(defaults.sample_spacing_mm, defaults.gun_spacing_mm))};
   for (std::size_t k = 0; k < std::size(counts); ++k) {
     if (!(counts[k].n > kIndexMax)) continue;
     const std::string figures = count_text(counts[k].n) + " " + counts[k].what + " (an index counts to 2^31 - 1)";
@@ -195,14 +199,15 @@ BudgetEstimate check_budget(const Mesh& mesh, const MeshTopology& topo, const Pl
   if (mem.bytes >= 0 && b.bytes > mem.bytes) {
     // Name the option that moved the estimate most from what the defaults would need.
     const PlanOptions paper;
-    const double paper_r = paper.distance_max_mm * std::tan(paper.deposition.opening_angle_deg * std::numbers::pi / 180);
+    const double paper_r =
+        paper.distance_max_mm * std::tan(paper.deposition.opening_angle_deg * std::numbers::pi / 180);
     const double paper_gpf = std::numbers::pi * paper_r * paper_r / (o.gun_spacing_mm * o.gun_spacing_mm);
     std::string advice;
     if (b.guns_per_footprint > 4 * paper_gpf) {
-      advice = "--opening-angle " + fmt(o.deposition.opening_angle_deg) + " and --distance-max " + fmt(o.distance_max_mm) +
-               " put about " + count_text(b.guns_per_footprint) + " guns in each footprint (" + count_text(paper_gpf) +
-               " at " + fmt(paper.deposition.opening_angle_deg) + "° and " + fmt(paper.distance_max_mm) +
-               " mm): lower them";
+      advice = "--opening-angle " + fmt(o.deposition.opening_angle_deg) + " and --distance-max " +
+               fmt(o.distance_max_mm) + " put about " + count_text(b.guns_per_footprint) + " guns in each footprint (" +
+               count_text(paper_gpf) + " at " + fmt(paper.deposition.opening_angle_deg) + "° and " +
+               fmt(paper.distance_max_mm) + " mm): lower them";
     } else if (s < 0.5 * defaults.sample_spacing_mm) {
       advice = "raise --sample-spacing (" + fmt(s) + " mm)";
     } else if (o.gun_spacing_mm < 0.5 * defaults.gun_spacing_mm) {
@@ -214,10 +219,10 @@ BudgetEstimate check_budget(const Mesh& mesh, const MeshTopology& topo, const Pl
     } else {
       advice = "raise --sample-spacing and --gun-spacing, or use a machine with more memory";
     }
-    throw environment_error("the run would need about " + bytes_text(b.bytes) + " of memory (estimated: " +
-                            count_text(b.samples) + " samples, " + count_text(b.guns_all_levels) + " guns, " +
-                            count_text(std::max(b.pairs_solve, b.pairs_final)) + " visible pairs) but " +
-                            bytes_text(mem.bytes) + " is available (" + mem.source + "); " + advice);
+    throw environment_error(
+        "the run would need about " + bytes_text(b.bytes) + " of memory (estimated: " + count_text(b.samples) +
+        " samples, " + count_text(b.guns_all_levels) + " guns, " + count_text(std::max(b.pairs_solve, b.pairs_final)) +
+        " visible pairs) but " + bytes_text(mem.bytes) + " is available (" + mem.source + "); " + advice);
   }
   return b;
 }

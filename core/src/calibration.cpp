@@ -173,8 +173,8 @@ Eigen::VectorXd nnls(const Eigen::MatrixXd& p, const Eigen::VectorXd& q, std::ve
 }
 
 /// Design matrix: thickness at each reading per unit coefficient.
-Eigen::MatrixXd design(const PanelMeasurements& r, const Eigen::VectorXd& rho, double gamma, const CalibrationOptions& o,
-                       const DepositionModel& eff) {
+Eigen::MatrixXd design(const PanelMeasurements& r, const Eigen::VectorXd& rho, double gamma,
+                       const CalibrationOptions& o, const DepositionModel& eff) {
   const int n = o.degree, k = n - 1;
   Eigen::MatrixXd a = Eigen::MatrixXd::Zero(r.size(), k);
   double b[32];
@@ -240,8 +240,10 @@ double golden(double lo, double hi, int iterations, const std::function<double(d
   const double r = (std::sqrt(5.0) - 1) / 2;
   double x1 = hi - r * (hi - lo), x2 = lo + r * (hi - lo), f1 = f(x1), f2 = f(x2);
   for (int i = 0; i < iterations; ++i) {
-    if (f1 < f2) hi = x2, x2 = x1, f2 = f1, x1 = hi - r * (hi - lo), f1 = f(x1);
-    else lo = x1, x1 = x2, f1 = f2, x2 = lo + r * (hi - lo), f2 = f(x2);
+    if (f1 < f2)
+      hi = x2, x2 = x1, f2 = f1, x1 = hi - r * (hi - lo), f1 = f(x1);
+    else
+      lo = x1, x1 = x2, f1 = f2, x2 = lo + r * (hi - lo), f2 = f(x2);
   }
   return f1 < f2 ? x1 : x2;
 }
@@ -274,7 +276,8 @@ double value_at(const std::vector<double>& table, double theta, double gamma) {
 bool CalibrationOptions::validate(PanelKind kind, std::string* error) const {
   std::ostringstream why;
   auto positive = [](double v) { return v > 0 && std::isfinite(v); };
-  if (!positive(distance_mm)) why << "distance_mm must be a positive number of mm (gun to panel), got " << distance_mm;
+  if (!positive(distance_mm))
+    why << "distance_mm must be a positive number of mm (gun to panel), got " << distance_mm;
   else if (kind == PanelKind::kStripe && !positive(speed_mm_per_s))
     why << "speed_mm_per_s must be a positive traverse speed (mm/s) for a stripe, got " << speed_mm_per_s;
   else if (kind == PanelKind::kSpot && !positive(time_s))
@@ -314,7 +317,8 @@ PanelMeasurements read_panel_csv(const std::string& path, PanelKind kind) {
   for (size_t k = 0; k < header.size(); ++k) col[header[k]] = k;
   const bool um = col.count("thickness_um") > 0;
   if (!um && !col.count("thickness_mm"))
-    throw input_error(what + " line " + std::to_string(number) + ": the header must name thickness_um (or thickness_mm)");
+    throw input_error(what + " line " + std::to_string(number) +
+                      ": the header must name thickness_um (or thickness_mm)");
   const std::string thick = um ? "thickness_um" : "thickness_mm";
   std::vector<std::string> coords;
   if (kind == PanelKind::kStripe) {
@@ -340,7 +344,8 @@ PanelMeasurements read_panel_csv(const std::string& path, PanelKind kind) {
       const double v = std::strtod(cells[k].c_str(), &end);
       if (cells[k].empty() || *end != '\0')
         throw input_error(where + ": " + name + " is not a number: '" + io::quote_token(cells[k]) + "'");
-      if (!std::isfinite(v) || std::abs(v) > 1e6) throw input_error(where + ": " + name + " is not a sane finite value");
+      if (!std::isfinite(v) || std::abs(v) > 1e6)
+        throw input_error(where + ": " + name + " is not a sane finite value");
       return v;
     };
     across.push_back(value(coords[0]));
@@ -400,12 +405,14 @@ CalibrationResult calibrate(const PanelMeasurements& r, const CalibrationOptions
   if (fitted) {
     const double lo = std::max(o.angle_min_deg, gamma_floor);
     if (lo >= o.angle_max_deg)
-      throw input_error("calibration: the deposit reaches " + std::to_string(reach_needed) + " mm from the axis, beyond a " +
-                        std::to_string(o.angle_max_deg) + " deg cone at " + std::to_string(o.distance_mm) + " mm");
+      throw input_error("calibration: the deposit reaches " + std::to_string(reach_needed) +
+                        " mm from the axis, beyond a " + std::to_string(o.angle_max_deg) + " deg cone at " +
+                        std::to_string(o.distance_mm) + " mm");
     auto rescan = [&] {
       scan.clear();
       for (double g = lo; g <= o.angle_max_deg + 1e-9; g += 0.5) scan.push_back(fit_gamma(g));
-      const Fit& least = *std::min_element(scan.begin(), scan.end(), [](const Fit& a, const Fit& b) { return a.rss < b.rss; });
+      const Fit& least =
+          *std::min_element(scan.begin(), scan.end(), [](const Fit& a, const Fit& b) { return a.rss < b.rss; });
       rss_min = least.rss;
       sigma2_min = least.rss / std::max(1.0, static_cast<double>(r.size()) - least.trace);
     };

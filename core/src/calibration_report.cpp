@@ -62,15 +62,18 @@ void axes(std::FILE* f, const Plot& p, const char* xlabel, const char* ylabel, c
     // A tick a rounding error off zero reads as 0, not as 0.00284.
     if (std::abs(xv) < 1e-3 * (p.xmax - p.xmin)) xv = 0;
     if (std::abs(yv) < 1e-3 * (p.ymax - p.ymin)) yv = 0;
-    std::fprintf(f, "<text x='%.1f' y='%.1f' font-size='11' text-anchor='middle'>%.3g</text>\n", p.px(xv), p.y0 + p.h + 14,
-                 xv);
-    std::fprintf(f, "<text x='%.1f' y='%.1f' font-size='11' text-anchor='end'>%.3g</text>\n", p.x0 - 4, p.py(yv) + 4, yv);
+    std::fprintf(f, "<text x='%.1f' y='%.1f' font-size='11' text-anchor='middle'>%.3g</text>\n", p.px(xv),
+                 p.y0 + p.h + 14, xv);
+    std::fprintf(f, "<text x='%.1f' y='%.1f' font-size='11' text-anchor='end'>%.3g</text>\n", p.x0 - 4, p.py(yv) + 4,
+                 yv);
   }
   std::fprintf(f, "<text x='%.1f' y='%.1f' font-size='12' text-anchor='middle'>%s</text>\n", p.x0 + p.w / 2,
                p.y0 + p.h + 30, xlabel);
-  std::fprintf(f, "<text x='%.1f' y='%.1f' font-size='12' text-anchor='middle' transform='rotate(-90 %.1f %.1f)'>%s</text>\n",
-               p.x0 - 42, p.y0 + p.h / 2, p.x0 - 42, p.y0 + p.h / 2, ylabel);
-  std::fprintf(f, "<text x='%.1f' y='%.1f' font-size='13' text-anchor='middle'>%s</text>\n", p.x0 + p.w / 2, p.y0 - 8, title);
+  std::fprintf(
+      f, "<text x='%.1f' y='%.1f' font-size='12' text-anchor='middle' transform='rotate(-90 %.1f %.1f)'>%s</text>\n",
+      p.x0 - 42, p.y0 + p.h / 2, p.x0 - 42, p.y0 + p.h / 2, ylabel);
+  std::fprintf(f, "<text x='%.1f' y='%.1f' font-size='13' text-anchor='middle'>%s</text>\n", p.x0 + p.w / 2, p.y0 - 8,
+               title);
 }
 
 void write_svg(const std::string& path, const PanelMeasurements& r, const CalibrationOptions& o,
@@ -96,10 +99,14 @@ void write_svg(const std::string& path, const PanelMeasurements& r, const Calibr
   std::fprintf(f, "<rect width='960' height='400' fill='white'/>\n");
   const Plot a{70, 40, 380, 300, lo, hi > lo ? hi : lo + 1, ymin, ymax > ymin ? ymax : ymin + 1};
   const std::string title = std::string(kind_name(r)) + ": measured (dots) and fitted (line)";
-  axes(f, a, r.grid() ? "radius from the fitted axis (mm)" : r.kind == PanelKind::kSpot ? "radius (mm)" : "offset across the stripe from its fitted centre (mm)",
+  axes(f, a,
+       r.grid()                     ? "radius from the fitted axis (mm)"
+       : r.kind == PanelKind::kSpot ? "radius (mm)"
+                                    : "offset across the stripe from its fitted centre (mm)",
        "thickness (um)", title.c_str());
   for (Index m = 0; m < r.size(); ++m)
-    std::fprintf(f, "<circle cx='%.2f' cy='%.2f' r='1.6' fill='#1f77b4'/>\n", a.px(x[m]), a.py(1e3 * r.thickness_mm[m]));
+    std::fprintf(f, "<circle cx='%.2f' cy='%.2f' r='1.6' fill='#1f77b4'/>\n", a.px(x[m]),
+                 a.py(1e3 * r.thickness_mm[m]));
   std::fprintf(f, "<polyline fill='none' stroke='#d62728' stroke-width='1.8' points='");
   for (int i = 0; i < n; ++i) std::fprintf(f, "%.2f,%.2f ", a.px(cx[i]), a.py(1e3 * curve[i]));
   std::fprintf(f, "'/>\n");
@@ -110,9 +117,12 @@ void write_svg(const std::string& path, const PanelMeasurements& r, const Calibr
   t2 << "fitted H: gamma " << fit.opening_angle_deg << " deg, Q " << fit.flow_rate_mm3_per_s << " mm3/s";
   axes(f, b, "theta (deg)", "H (1/sr)", t2.str().c_str());
   std::fprintf(f, "<polyline fill='none' stroke='#2ca02c' stroke-width='1.8' points='");
-  for (size_t i = 0; i < fit.h_per_sr.size(); i += 2) std::fprintf(f, "%.2f,%.2f ", b.px(fit.theta_deg[i]), b.py(fit.h_per_sr[i]));
+  for (size_t i = 0; i < fit.h_per_sr.size(); i += 2)
+    std::fprintf(f, "%.2f,%.2f ", b.px(fit.theta_deg[i]), b.py(fit.h_per_sr[i]));
   std::fprintf(f, "'/>\n");
-  std::fprintf(f, "<text x='70' y='390' font-size='12'>residual RMS %.3g um (%.3g %% of the fitted peak), max %.3g um (%.3g %%)</text>\n",
+  std::fprintf(f,
+               "<text x='70' y='390' font-size='12'>residual RMS %.3g um (%.3g %% of the fitted peak), max %.3g um "
+               "(%.3g %%)</text>\n",
                1e3 * fit.residual_rms_mm, 100 * fit.residual_rms_mm / fit.peak_mm, 1e3 * fit.residual_max_mm,
                100 * fit.residual_max_mm / fit.peak_mm);
   std::fprintf(f, "</svg>\n");
@@ -141,8 +151,10 @@ void write_calibration(const std::string& dir, const PanelMeasurements& r, const
   rep["command_line"] = info.command_line;
   rep["units"] = "mm";
   json setup = {{"distance_mm", o.distance_mm}};
-  if (r.kind == PanelKind::kStripe) setup["speed_mm_per_s"] = o.speed_mm_per_s;
-  else setup["time_s"] = o.time_s;
+  if (r.kind == PanelKind::kStripe)
+    setup["speed_mm_per_s"] = o.speed_mm_per_s;
+  else
+    setup["time_s"] = o.time_s;
   rep["readings"] = {{"path", info.readings_path}, {"kind", kind_name(r)}, {"count", r.size()}, {"set_up", setup}};
   rep["flow_rate_mm3_per_s"] = fit.flow_rate_mm3_per_s;
   rep["opening_angle_deg"] = fit.opening_angle_deg;
@@ -164,15 +176,16 @@ void write_calibration(const std::string& dir, const PanelMeasurements& r, const
                      {"percent_of", "the fitted peak thickness"},
                      {"fitted_peak_um", 1e3 * fit.peak_mm},
                      {"noise_estimate_um", 1e3 * fit.noise_estimate_mm}};
-  rep["fit"] = {{"model",
-                 "flat panel, gun perpendicular at distance_mm: spot A(rho) = Q t H(theta) zeta(theta) cos^3(theta) / h^2, "
-                 "stripe A(y) = (Q/v) integral of the same over the traverse; theta = atan(rho/h)"},
-                {"basis", "Q*H = sum_k a_k B_k((theta/gamma)^2), Bernstein of degree n without the two edge terms, a_k >= 0"},
-                {"degree", o.degree},
-                {"smoothing", "second differences of a_k, weight by robust GCV (rho = 1.5); gamma by the same score"},
-                {"smoothing_weight", fit.smoothing},
-                {"effective_parameters", fit.effective_parameters},
-                {"negative_entries_clamped", fit.negative_entries_clamped}};
+  rep["fit"] = {
+      {"model",
+       "flat panel, gun perpendicular at distance_mm: spot A(rho) = Q t H(theta) zeta(theta) cos^3(theta) / h^2, "
+       "stripe A(y) = (Q/v) integral of the same over the traverse; theta = atan(rho/h)"},
+      {"basis", "Q*H = sum_k a_k B_k((theta/gamma)^2), Bernstein of degree n without the two edge terms, a_k >= 0"},
+      {"degree", o.degree},
+      {"smoothing", "second differences of a_k, weight by robust GCV (rho = 1.5); gamma by the same score"},
+      {"smoothing_weight", fit.smoothing},
+      {"effective_parameters", fit.effective_parameters},
+      {"negative_entries_clamped", fit.negative_entries_clamped}};
   rep["not_identified"] = not_identified(r, fit);
   std::ostringstream use;
   use << "sprayplan plan PART --calibration " << dir << "/calibration.json (or --profile-csv " << dir

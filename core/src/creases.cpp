@@ -25,9 +25,7 @@ bool convex_edge(const Mesh& mesh, const Points& fn, Index f, int k, Index g) {
   return false;
 }
 
-double cos_of(double angle_deg) {
-  return angle_deg >= 180 ? -2.0 : std::cos(angle_deg * std::numbers::pi / 180);
-}
+double cos_of(double angle_deg) { return angle_deg >= 180 ? -2.0 : std::cos(angle_deg * std::numbers::pi / 180); }
 
 }  // namespace
 

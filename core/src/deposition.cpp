@@ -55,7 +55,8 @@ void read_table(const std::string& path, const char* what, std::vector<double>& 
 }
 
 /// Linear interpolation of (x, y) at u; outside [x0, xn] returns `below` / `above`.
-double interpolate_at(const std::vector<double>& x, const std::vector<double>& y, double u, double below, double above) {
+double interpolate_at(const std::vector<double>& x, const std::vector<double>& y, double u, double below,
+                      double above) {
   if (u < x.front()) return below;
   if (u > x.back()) return above;
   const size_t i = static_cast<size_t>(std::upper_bound(x.begin(), x.end(), u) - x.begin());

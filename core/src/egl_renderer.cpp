@@ -57,15 +57,15 @@ struct Slot {
   GrowingBuffer indices, pairs, owners, views_buffer;
   GLsync fence = nullptr;
   std::vector<View> views;
-  std::vector<Index> faces;  // each view's culled faces
-  std::vector<ThinFace> thin;  // ... those of them thinner than kThinPx in the view's image
+  std::vector<Index> faces;                          // each view's culled faces
+  std::vector<ThinFace> thin;                        // ... those of them thinner than kThinPx in the view's image
   std::vector<std::int32_t> thin_begin, thin_items;  // ... binned by image cell, CSR
   std::vector<std::uint32_t> index_data;
   std::vector<std::uint32_t> pair_sample;  // per rendered pair of the batch: its sample
   std::vector<std::int64_t> pair_global;   // ... its index in the caller's candidates
   std::vector<std::uint32_t> pair_data;    // (sample, view) per pair, for the GPU
   std::vector<GpuView> gpu_views;
-  std::vector<std::uint32_t> owner_data;   // kOwnerWords per pair, from the GPU
+  std::vector<std::uint32_t> owner_data;  // kOwnerWords per pair, from the GPU
 };
 
 // Per pair from the gather pass: four owners (face id + 1, 0 for none), corner q at pixel
@@ -177,7 +177,8 @@ class Renderer::Impl {
       glEnableVertexAttribArray(0);
       glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), nullptr);
       glEnableVertexAttribArray(1);
-      glVertexAttribIPointer(1, 1, GL_UNSIGNED_INT, sizeof(Vertex), reinterpret_cast<const void*>(offsetof(Vertex, face)));
+      glVertexAttribIPointer(1, 1, GL_UNSIGNED_INT, sizeof(Vertex),
+                             reinterpret_cast<const void*>(offsetof(Vertex, face)));
       glGenBuffers(1, &s.indices.id);
       glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, s.indices.id);  // recorded in the VAO
       glBindVertexArray(0);
@@ -199,7 +200,8 @@ class Renderer::Impl {
       glDrawBuffer(GL_COLOR_ATTACHMENT0);
       glReadBuffer(GL_NONE);
       if (const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER); status != GL_FRAMEBUFFER_COMPLETE)
-        throw environment_error("EGL visibility: item-buffer framebuffer incomplete (status " + std::to_string(status) + ")");
+        throw environment_error("EGL visibility: item-buffer framebuffer incomplete (status " + std::to_string(status) +
+                                ")");
     }
     glBindTexture(GL_TEXTURE_2D, 0);
     glBindRenderbuffer(GL_RENDERBUFFER, 0);
@@ -247,7 +249,8 @@ class Renderer::Impl {
       for (int c = 0; c < 3; ++c) sample_data_[4 * static_cast<size_t>(i) + c] = static_cast<float>(sp(i, c));
       sample_data_[4 * static_cast<size_t>(i) + 3] = 1;
     }
-    samples_.upload(GL_SHADER_STORAGE_BUFFER, sample_data_.data(), std::max<size_t>(16, sample_data_.size() * sizeof(float)));
+    samples_.upload(GL_SHADER_STORAGE_BUFFER, sample_data_.data(),
+                    std::max<size_t>(16, sample_data_.size() * sizeof(float)));
   }
 
   /// Fills `slot` with the next guns' views until the atlas is full or the guns run out; pairs
@@ -373,7 +376,8 @@ class Renderer::Impl {
       const Index f = slot.faces[k];
       slot.index_data[3 * k] = static_cast<std::uint32_t>(grid_.corner(f, 1));
       slot.index_data[3 * k + 1] = static_cast<std::uint32_t>(grid_.corner(f, 2));
-      slot.index_data[3 * k + 2] = static_cast<std::uint32_t>(mesh_.num_vertices() + f);  // provoking: see create_gl_objects
+      slot.index_data[3 * k + 2] =
+          static_cast<std::uint32_t>(mesh_.num_vertices() + f);  // provoking: see create_gl_objects
     }
   }
 
@@ -426,7 +430,8 @@ class Renderer::Impl {
   /// spare for its spread).
   bool may_be_thin(const View& v, Index f, const Eigen::Vector3d& rc, double zc, double rad) const {
     if (!(zc - rad > 4 * options_.near_mm)) return true;
-    const double h = grid_.min_altitude(f) * grid_.unit_normal(f).dot(rc) * options_.tile_px / (2 * v.half), far = zc + rad;
+    const double h = grid_.min_altitude(f) * grid_.unit_normal(f).dot(rc) * options_.tile_px / (2 * v.half),
+                 far = zc + rad;
     return h * h < (1.25 * kThinPx) * (1.25 * kThinPx) * rc.squaredNorm() * far * far;
   }
 
@@ -469,8 +474,10 @@ class Renderer::Impl {
     const double z = r.dot(v.a);
     if (!(z > 0)) return kRefineCells * kRefineCells;
     const double to_cell = kRefineCells / (2 * v.half);
-    const int x = std::clamp(static_cast<int>(std::floor((r.dot(v.u) / z - v.cx + v.half) * to_cell)), 0, kRefineCells - 1);
-    const int y = std::clamp(static_cast<int>(std::floor((r.dot(v.w) / z - v.cy + v.half) * to_cell)), 0, kRefineCells - 1);
+    const int x =
+        std::clamp(static_cast<int>(std::floor((r.dot(v.u) / z - v.cx + v.half) * to_cell)), 0, kRefineCells - 1);
+    const int y =
+        std::clamp(static_cast<int>(std::floor((r.dot(v.w) / z - v.cy + v.half) * to_cell)), 0, kRefineCells - 1);
     return y * kRefineCells + x;
   }
 
@@ -486,9 +493,13 @@ class Renderer::Impl {
       if (!(z - rad > 0)) return x0 = y0 = 0, x1 = y1 = n - 1, void();
       // The ball lies in the box x ± rad, z ± rad, whose tangents are extreme at its corners.
       const double x = r.dot(v.u), y = r.dot(v.w), i0 = 1 / (z - rad), i1 = 1 / (z + rad);
-      auto cell = [&](double t, double c) { return std::clamp(static_cast<int>(std::floor((t - c + v.half) * to_cell)), 0, n - 1); };
-      x0 = cell(std::min((x - rad) * i0, (x - rad) * i1), v.cx), x1 = cell(std::max((x + rad) * i0, (x + rad) * i1), v.cx);
-      y0 = cell(std::min((y - rad) * i0, (y - rad) * i1), v.cy), y1 = cell(std::max((y + rad) * i0, (y + rad) * i1), v.cy);
+      auto cell = [&](double t, double c) {
+        return std::clamp(static_cast<int>(std::floor((t - c + v.half) * to_cell)), 0, n - 1);
+      };
+      x0 = cell(std::min((x - rad) * i0, (x - rad) * i1), v.cx),
+      x1 = cell(std::max((x + rad) * i0, (x + rad) * i1), v.cx);
+      y0 = cell(std::min((y - rad) * i0, (y - rad) * i1), v.cy),
+      y1 = cell(std::max((y + rad) * i0, (y + rad) * i1), v.cy);
     };
     // Cell n·n (points behind the gun's plane) gets every face.
     view_bins_.assign(n * n + 2, 0);
@@ -587,7 +598,8 @@ class Renderer::Impl {
       }
     }
     glBindVertexArray(slot.mesh_vao);
-    slot.indices.upload(GL_ELEMENT_ARRAY_BUFFER, slot.index_data.data(), slot.index_data.size() * sizeof(std::uint32_t));
+    slot.indices.upload(GL_ELEMENT_ARRAY_BUFFER, slot.index_data.data(),
+                        slot.index_data.size() * sizeof(std::uint32_t));
     slot.views_buffer.upload(GL_SHADER_STORAGE_BUFFER, slot.gpu_views.data(), slot.gpu_views.size() * sizeof(GpuView));
     slot.pairs.upload(GL_SHADER_STORAGE_BUFFER, slot.pair_data.data(), slot.pair_data.size() * sizeof(std::uint32_t));
     slot.owners.reserve(GL_SHADER_STORAGE_BUFFER, pairs * kOwnerWords * sizeof(std::uint32_t));
@@ -612,8 +624,9 @@ class Renderer::Impl {
       if (v.face_count == 0) continue;
       glViewport(v.gpu.tile[0], v.gpu.tile[1], options_.tile_px, options_.tile_px);
       glUniform1i(loc_item_view_index_, static_cast<GLint>(k));
-      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * v.face_count), GL_UNSIGNED_INT,
-                     reinterpret_cast<const void*>(static_cast<std::uintptr_t>(3 * v.face_first * sizeof(std::uint32_t))));
+      glDrawElements(
+          GL_TRIANGLES, static_cast<GLsizei>(3 * v.face_count), GL_UNSIGNED_INT,
+          reinterpret_cast<const void*>(static_cast<std::uintptr_t>(3 * v.face_first * sizeof(std::uint32_t))));
     }
 
     glBindVertexArray(0);
@@ -644,8 +657,8 @@ class Renderer::Impl {
     slot.owner_data.resize(pairs * kOwnerWords);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, slot.owners.id);
     if (pairs)
-      glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(pairs * kOwnerWords * sizeof(std::uint32_t)),
-                         slot.owner_data.data());
+      glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0,
+                         static_cast<GLsizeiptr>(pairs * kOwnerWords * sizeof(std::uint32_t)), slot.owner_data.data());
     stats_.wait_seconds += seconds_since(t0);
     t0 = Clock::now();
     double refine = 0;
@@ -653,8 +666,8 @@ class Renderer::Impl {
       unsure_.clear();
       for (std::int64_t k = v.pair_first; k < v.pair_first + v.pair_count; ++k) {
         const Index i = static_cast<Index>(slot.pair_sample[k]);
-        const Verdict verdict =
-            decide(v, slot, sp.row(i).transpose(), (*own_face_)[i], &slot.owner_data[kOwnerWords * static_cast<size_t>(k)], tol);
+        const Verdict verdict = decide(v, slot, sp.row(i).transpose(), (*own_face_)[i],
+                                       &slot.owner_data[kOwnerWords * static_cast<size_t>(k)], tol);
         if (verdict == Verdict::kUnsure)
           unsure_.push_back(k);
         else
@@ -674,7 +687,8 @@ class Renderer::Impl {
           // Only the faces whose image can hold the sample's: a face that the segment crosses
           // covers the sample's projection, so its ball's does.
           const std::int32_t* cell = &view_bins_[static_cast<size_t>(image_cell(v, s))];
-          occluded = grid_.occluded(v.gun, s, tol, view_faces_.data() + cell[0], static_cast<size_t>(cell[1] - cell[0]));
+          occluded =
+              grid_.occluded(v.gun, s, tol, view_faces_.data() + cell[0], static_cast<size_t>(cell[1] - cell[0]));
         } else {
           occluded = grid_.occluded(v.gun, s, tol, faces, static_cast<size_t>(v.face_count));
         }
@@ -734,7 +748,8 @@ class Renderer::Impl {
       // from its plane by less than 30° is s's own surface too, wherever it lies: on a
       // concave surface it rises in front of that plane by its sagitta, which a grazing view
       // makes wider than any margin. (A wall standing at the face's edge is no such case.)
-      if (!clear || (own >= 0 && grid_.unit_normal(own).dot(grid_.unit_normal(f)) >= kCosBend && grid_.share_vertex(own, f)))
+      if (!clear ||
+          (own >= 0 && grid_.unit_normal(own).dot(grid_.unit_normal(f)) >= kCosBend && grid_.share_vertex(own, f)))
         continue;
       // The owner's depth along this corner's ray is its plane's there, since it covers the corner.
       const double tx = v.cx + v.half * (2 * (px + (q & 1) + 0.5 - v.gpu.tile[0]) / options_.tile_px - 1);
@@ -784,19 +799,19 @@ class Renderer::Impl {
   const std::vector<Index>* own_face_ = nullptr;
   std::atomic<Index>* next_gun_ = nullptr;
   bool exhausted_ = false;
-  static constexpr int kDepthCells = 32;  // image cells per side for drop_hidden_faces
-  static constexpr double kThinPx = 1.05;  // see note_if_thin
-  static constexpr int kThinCells = 16;     // image cells per side for bin_thin_faces
+  static constexpr int kDepthCells = 32;     // image cells per side for drop_hidden_faces
+  static constexpr double kThinPx = 1.05;    // see note_if_thin
+  static constexpr int kThinCells = 16;      // image cells per side for bin_thin_faces
   static constexpr double kCosBend = 0.866;  // cos 30°: see decide
   static constexpr int kRefineCells = 16;    // image cells per side for bin_view_faces
   static constexpr size_t kBinFrom = 8;      // pairs to refine in a view that make binning pay
   struct EyeSample {
     double tx, ty, z;  // tangents across the axis, depth along it (mm)
   };
-  std::vector<EyeSample> eye_;  // this view's candidates
-  std::vector<std::uint32_t> drawn_;  // per face: the serial of the last view that drew it
-  std::vector<Index> suspects_;        // this view's faces that may be slivers
-  std::vector<std::int64_t> unsure_;   // this view's pairs left to the exact test
+  std::vector<EyeSample> eye_;                       // this view's candidates
+  std::vector<std::uint32_t> drawn_;                 // per face: the serial of the last view that drew it
+  std::vector<Index> suspects_;                      // this view's faces that may be slivers
+  std::vector<std::int64_t> unsure_;                 // this view's pairs left to the exact test
   std::vector<std::int32_t> view_bins_, view_fill_;  // bin_view_faces: CSR over kRefineCells² + 1 cells
   std::vector<Index> view_faces_;
   std::uint32_t view_serial_ = 1;

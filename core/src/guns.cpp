@@ -257,7 +257,8 @@ Index add_crease_guns(const Mesh& mesh, const MeshTopology& topo, double angle_d
       const Eigen::Vector3d a = mesh.corner(f, k), b = mesh.corner(f, (k + 1) % 3);
       Index far = -1;
       for (int kk = 0; kk < 3; ++kk)
-        if (mesh.faces(g, kk) != mesh.faces(f, k) && mesh.faces(g, kk) != mesh.faces(f, (k + 1) % 3)) far = mesh.faces(g, kk);
+        if (mesh.faces(g, kk) != mesh.faces(f, k) && mesh.faces(g, kk) != mesh.faces(f, (k + 1) % 3))
+          far = mesh.faces(g, kk);
       if (far < 0 || (mesh.vertices.row(far).transpose() - a).dot(fn.row(f).transpose()) >= 0) continue;  // concave
       const Eigen::Vector3d n = (fn.row(f) + fn.row(g)).normalized().transpose();
       const int pieces = std::max(1, static_cast<int>(std::lround((b - a).norm() / level.spacing_mm)));

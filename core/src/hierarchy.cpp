@@ -1,5 +1,4 @@
 #include "sprayplan/hierarchy.h"
-#include "sprayplan/stopwatch.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,6 +9,7 @@
 #include "sprayplan/neighbours.h"
 #include "sprayplan/reach.h"
 #include "sprayplan/statistics.h"
+#include "sprayplan/stopwatch.h"
 
 namespace sprayplan {
 
@@ -54,7 +54,8 @@ bool HierarchyOptions::validate(std::string* error) const {
   else if (!(reach_min_fraction >= 0 && reach_min_fraction < 1))
     why << "reach_min_fraction must lie in [0, 1), got " << reach_min_fraction;
   else if (!(wls_weight_min > 0 && wls_weight_min <= 1 && wls_weight_max >= 1))
-    why << "wls weight clamp must satisfy 0 < min <= 1 <= max, got [" << wls_weight_min << ", " << wls_weight_max << "]";
+    why << "wls weight clamp must satisfy 0 < min <= 1 <= max, got [" << wls_weight_min << ", " << wls_weight_max
+        << "]";
   else if (correction_iterations < 0)
     why << "correction_iterations must be >= 0, got " << correction_iterations;
   if (why.str().empty()) return true;
@@ -62,10 +63,10 @@ bool HierarchyOptions::validate(std::string* error) const {
   return false;
 }
 
-WlsOutcome weighted_rounds(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, const std::vector<std::uint8_t>& interior,
-                           Eigen::VectorXd w, const SolverSummary& first, int rounds, const HierarchyOptions& opt,
-                           const Bounds& bounds, const std::function<bool(int, const IterationRecord&)>& report,
-                           const RoundJudge& judge) {
+WlsOutcome weighted_rounds(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t,
+                           const std::vector<std::uint8_t>& interior, Eigen::VectorXd w, const SolverSummary& first,
+                           int rounds, const HierarchyOptions& opt, const Bounds& bounds,
+                           const std::function<bool(int, const IterationRecord&)>& report, const RoundJudge& judge) {
   const Eigen::VectorXd& S = obj.target();
   // The samples the caller weighs (its reach rule) that some pair reaches.
   std::vector<std::uint8_t> reach = reached(obj.pairs(), obj.num_samples());
@@ -186,10 +187,9 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     Objective obj(model, samples.position, samples.normal, S, level.base, level.direction, pairs, opt.objective);
     if (samples.background_mm) obj.set_background(*samples.background_mm);
     if (samples.importance) obj.scale_importance(*samples.importance);
-    std::vector<std::uint8_t> reach =
-        reachable_samples(model, samples.position, samples.normal, level.base, level.direction, bounds.d_lo, bounds.d_hi,
-                          bounds.d_min, bounds.d_max, pairs,
-                          opt.reach_min_fraction * nominal_influence(model, d_mid));
+    std::vector<std::uint8_t> reach = reachable_samples(
+        model, samples.position, samples.normal, level.base, level.direction, bounds.d_lo, bounds.d_hi, bounds.d_min,
+        bounds.d_max, pairs, opt.reach_min_fraction * nominal_influence(model, d_mid));
     // A masked sample (target 0) weighs wherever any gun deposits on it: the rate rule is for
     // surface to be coated, not for surface to be spared.
     if (opt.reach_min_fraction > 0) {
@@ -204,7 +204,8 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     obj.set_weights(level_weights);
 
     auto report = [&](const std::string& phase, int round, const IterationRecord& r) {
-      if (progress) progress({phase, l, nlev, round, r.iteration, r.terms.z, max_rel_error(obj.last_thickness(), S, reach)});
+      if (progress)
+        progress({phase, l, nlev, round, r.iteration, r.terms.z, max_rel_error(obj.last_thickness(), S, reach)});
       return true;
     };
     if (!transferred) {
@@ -257,9 +258,9 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
           };
         }
       }
-      WlsOutcome w = weighted_rounds(obj, d, t, interior, level_weights, rep.solve, rounds, opt, bounds,
-                                     [&](int round, const IterationRecord& r) { return report("wls", round, r); },
-                                     judge_round);
+      WlsOutcome w = weighted_rounds(
+          obj, d, t, interior, level_weights, rep.solve, rounds, opt, bounds,
+          [&](int round, const IterationRecord& r) { return report("wls", round, r); }, judge_round);
       if (jobj) result.pair_evaluations += jobj->pair_evaluations();
       result.wls = std::move(w.rounds);
       result.kept_round = w.kept_round;

@@ -66,7 +66,8 @@ KeepOut KeepOut::load(const std::string& path, double unit_scale) {
     lo.unit_scale = unit_scale;
     const Mesh mesh = load_mesh(path, lo);
     if (!build_topology(mesh).closed())
-      throw input_error("keep-out mesh '" + path + "' is not closed: its inside is undefined (give closed solids or boxes)");
+      throw input_error("keep-out mesh '" + path +
+                        "' is not closed: its inside is undefined (give closed solids or boxes)");
     k.add_mesh(mesh);
     return k;
   }
@@ -74,23 +75,27 @@ KeepOut KeepOut::load(const std::string& path, double unit_scale) {
   if (!in) throw input_error("cannot read keep-out file '" + path + "': no such readable file");
   const nlohmann::json j = nlohmann::json::parse(in, nullptr, false, true);
   if (j.is_discarded() || !j.is_object() || !j.contains("boxes") || !j["boxes"].is_array())
-    throw input_error("keep-out file '" + path + "': expected {\"boxes\": [{\"min\": [x, y, z], \"max\": [x, y, z]}, ...]}");
+    throw input_error("keep-out file '" + path +
+                      "': expected {\"boxes\": [{\"min\": [x, y, z], \"max\": [x, y, z]}, ...]}");
   int n = 0;
   for (const auto& b : j["boxes"]) {
     auto corner = [&](const char* key) {
       Eigen::Vector3d v;
       if (!b.is_object() || !b.contains(key) || !b[key].is_array() || b[key].size() != 3)
-        throw input_error("keep-out file '" + path + "' box " + std::to_string(n) + ": '" + key + "' must be [x, y, z] in mm");
+        throw input_error("keep-out file '" + path + "' box " + std::to_string(n) + ": '" + key +
+                          "' must be [x, y, z] in mm");
       for (int c = 0; c < 3; ++c) {
         if (!b[key][static_cast<size_t>(c)].is_number() || !std::isfinite(b[key][static_cast<size_t>(c)].get<double>()))
-          throw input_error("keep-out file '" + path + "' box " + std::to_string(n) + ": '" + key + "' holds a non-number");
+          throw input_error("keep-out file '" + path + "' box " + std::to_string(n) + ": '" + key +
+                            "' holds a non-number");
         v[c] = b[key][static_cast<size_t>(c)].get<double>();
       }
       return v;
     };
     const Eigen::Vector3d lo = corner("min"), hi = corner("max");
     if (!(lo.array() < hi.array()).all())
-      throw input_error("keep-out file '" + path + "' box " + std::to_string(n) + ": min must be below max on every axis");
+      throw input_error("keep-out file '" + path + "' box " + std::to_string(n) +
+                        ": min must be below max on every axis");
     k.add_box(Eigen::AlignedBox3d(lo, hi));
     ++n;
   }

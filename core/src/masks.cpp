@@ -63,7 +63,8 @@ SurfacePoints mask_rim_points(const Mesh& mesh, double spacing_mm) {
   std::unordered_map<std::uint64_t, std::vector<Index>> cells;
   auto cell_key = [&](std::int64_t x, std::int64_t y, std::int64_t z) {
     constexpr std::int64_t kOffset = 1 << 20;
-    return (static_cast<std::uint64_t>(x + kOffset) & 0x1FFFFF) | ((static_cast<std::uint64_t>(y + kOffset) & 0x1FFFFF) << 21) |
+    return (static_cast<std::uint64_t>(x + kOffset) & 0x1FFFFF) |
+           ((static_cast<std::uint64_t>(y + kOffset) & 0x1FFFFF) << 21) |
            ((static_cast<std::uint64_t>(z + kOffset) & 0x1FFFFF) << 42);
   };
   auto try_add = [&](Index f, const Eigen::Vector3d& w, const Eigen::Vector3d& n) {
@@ -101,8 +102,10 @@ SurfacePoints mask_rim_points(const Mesh& mesh, double spacing_mm) {
       ends[e] = Eigen::Vector3d::Zero();
       ends[e][a] = 1 - t, ends[e][b] = t;
     }
-    const Eigen::Vector3d p0 = ends[0][0] * mesh.corner(f, 0) + ends[0][1] * mesh.corner(f, 1) + ends[0][2] * mesh.corner(f, 2);
-    const Eigen::Vector3d p1 = ends[1][0] * mesh.corner(f, 0) + ends[1][1] * mesh.corner(f, 1) + ends[1][2] * mesh.corner(f, 2);
+    const Eigen::Vector3d p0 =
+        ends[0][0] * mesh.corner(f, 0) + ends[0][1] * mesh.corner(f, 1) + ends[0][2] * mesh.corner(f, 2);
+    const Eigen::Vector3d p1 =
+        ends[1][0] * mesh.corner(f, 0) + ends[1][1] * mesh.corner(f, 1) + ends[1][2] * mesh.corner(f, 2);
     const Eigen::Vector3d n = (mesh.corner(f, 1) - mesh.corner(f, 0)).cross(mesh.corner(f, 2) - mesh.corner(f, 0));
     if (!(n.norm() > 0)) continue;  // a degenerate face has no normal to aim by
     // The midpoints of n equal pieces: no point is shared with the neighbouring face's segment,
@@ -133,7 +136,9 @@ std::vector<Index> guns_off_mask(const Mesh& mesh, const GunLevel& level) {
       const Eigen::Vector3d a = mesh.corner(f, 0), b = mesh.corner(f, 1), c = mesh.corner(f, 2);
       double value;
       if (level.on_strip[static_cast<size_t>(j)]) {
-        value = (mesh.vertex_mask[mesh.faces(f, 0)] + mesh.vertex_mask[mesh.faces(f, 1)] + mesh.vertex_mask[mesh.faces(f, 2)]) / 3;
+        value = (mesh.vertex_mask[mesh.faces(f, 0)] + mesh.vertex_mask[mesh.faces(f, 1)] +
+                 mesh.vertex_mask[mesh.faces(f, 2)]) /
+                3;
       } else {
         // Barycentric weights of the base in its face (it lies on it).
         const Eigen::Vector3d p = level.base.row(j).transpose();

@@ -2,13 +2,14 @@
 
 #include "sprayplan/mesh_io.h"
 
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
 #include <algorithm>
 #include <array>
 #include <assimp/DefaultLogger.hpp>
 #include <assimp/Importer.hpp>
 #include <assimp/LogStream.hpp>
-#include <assimp/postprocess.h>
-#include <assimp/scene.h>
 #include <bit>
 #include <cctype>
 #include <cerrno>
@@ -43,7 +44,8 @@ std::string format_double(double v) {
 std::string quote_token(std::string_view token) {
   constexpr std::size_t kMax = 40;
   std::string s;
-  for (const char c : token.substr(0, kMax)) s += (static_cast<unsigned char>(c) < ' ' || static_cast<unsigned char>(c) >= 127) ? '?' : c;
+  for (const char c : token.substr(0, kMax))
+    s += (static_cast<unsigned char>(c) < ' ' || static_cast<unsigned char>(c) >= 127) ? '?' : c;
   if (token.size() > kMax) s += "...";
   return s;
 }
@@ -60,7 +62,8 @@ namespace {
 std::string lower_extension(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
   if (!ext.empty() && ext[0] == '.') ext.erase(0, 1);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext;
 }
 
@@ -317,7 +320,8 @@ void check_outliers(const RawMesh& raw) {
     if (out <= kOutlierFactor * size) continue;
     std::string what = "vertex " + std::to_string(v) + " (numbered from 0)";
     if (!raw.file_vertex_numbers) {  // assimp renumbered: name a triangle instead
-      const auto t = std::find(raw.triangles.begin(), raw.triangles.end(), static_cast<Index>(v)) - raw.triangles.begin();
+      const auto t =
+          std::find(raw.triangles.begin(), raw.triangles.end(), static_cast<Index>(v)) - raw.triangles.begin();
       what = "a corner of triangle " + std::to_string(t / 3) + " (numbered from 0)";
     }
     throw ReadFailure(what + " at " + point_text(p) + " lies " + short_number(out) +
@@ -347,15 +351,16 @@ Mesh process(RawMesh& raw, const MeshLoadOptions& options, MeshLoadReport& repor
     const double* p = &raw.xyz[3 * v];
     if (std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2])) continue;
     if (raw.file_vertex_numbers) {
-      throw ReadFailure("vertex " + std::to_string(v) + " (numbered from 0) has a non-finite coordinate " + point_text(p));
+      throw ReadFailure("vertex " + std::to_string(v) + " (numbered from 0) has a non-finite coordinate " +
+                        point_text(p));
     }
     std::size_t t = 0;
-    while (t < nt && raw.triangles[3 * t] != static_cast<Index>(v) && raw.triangles[3 * t + 1] != static_cast<Index>(v) &&
-           raw.triangles[3 * t + 2] != static_cast<Index>(v))
+    while (t < nt && raw.triangles[3 * t] != static_cast<Index>(v) &&
+           raw.triangles[3 * t + 1] != static_cast<Index>(v) && raw.triangles[3 * t + 2] != static_cast<Index>(v))
       ++t;
     if (t < nt) {
-      throw ReadFailure("a corner of triangle " + std::to_string(t) + " (numbered from 0) has a non-finite coordinate " +
-                        point_text(p));
+      throw ReadFailure("a corner of triangle " + std::to_string(t) +
+                        " (numbered from 0) has a non-finite coordinate " + point_text(p));
     }
     throw ReadFailure("a vertex has a non-finite coordinate " + point_text(p));
   }
@@ -371,7 +376,8 @@ Mesh process(RawMesh& raw, const MeshLoadOptions& options, MeshLoadReport& repor
       throw ReadFailure("vertex " + std::to_string(v) + " has mask " + format_double(raw.mask[v]) +
                         "; a mask is 1 (bare) or 0 (coated)");
   for (const Index i : raw.triangles) {
-    if (i < 0 || static_cast<std::size_t>(i) >= nv) throw ReadFailure("a triangle refers to vertex " + std::to_string(i) + ", which does not exist");
+    if (i < 0 || static_cast<std::size_t>(i) >= nv)
+      throw ReadFailure("a triangle refers to vertex " + std::to_string(i) + ", which does not exist");
   }
   check_outliers(raw);
 
@@ -418,7 +424,8 @@ Mesh process(RawMesh& raw, const MeshLoadOptions& options, MeshLoadReport& repor
   kept.reserve(nt);
   for (std::size_t t = 0; t < nt; ++t) {
     const std::array<Index, 3> f = {raw.triangles[3 * t], raw.triangles[3 * t + 1], raw.triangles[3 * t + 2]};
-    const std::array<Index, 3> w = {welded_id[static_cast<std::size_t>(f[0])], welded_id[static_cast<std::size_t>(f[1])],
+    const std::array<Index, 3> w = {welded_id[static_cast<std::size_t>(f[0])],
+                                    welded_id[static_cast<std::size_t>(f[1])],
                                     welded_id[static_cast<std::size_t>(f[2])]};
     if (w[0] == w[1] || w[1] == w[2] || w[0] == w[2]) continue;
     const Eigen::Vector3d a(xyz + 3 * static_cast<std::size_t>(f[0]));
@@ -428,7 +435,8 @@ Mesh process(RawMesh& raw, const MeshLoadOptions& options, MeshLoadReport& repor
     kept.push_back(w);
   }
   report.dropped_degenerate = static_cast<Index>(nt - kept.size()) + raw.short_faces;
-  if (kept.empty()) throw ReadFailure("all " + count_text(nt, "triangle is", "triangles are") + " degenerate (zero area)");
+  if (kept.empty())
+    throw ReadFailure("all " + count_text(nt, "triangle is", "triangles are") + " degenerate (zero area)");
 
   // Drop vertices no kept triangle uses, keeping the order of the rest.
   std::vector<Index> final_id(static_cast<std::size_t>(n_welded), -1);
@@ -532,7 +540,8 @@ Mesh load_mesh(const std::string& path, const MeshLoadOptions& options, MeshLoad
         // what it does not recognise to its lenient OBJ reader, whose complaint misleads.
         if (ext.empty()) throw io::ReadFailure("the file name has no extension, so its mesh format is unknown");
         if (!Assimp::Importer().IsExtensionSupported("." + ext)) {
-          throw io::ReadFailure("unknown mesh format '." + ext + "' (STL, OBJ, PLY, OFF, glTF/GLB and the others assimp reads are known)");
+          throw io::ReadFailure("unknown mesh format '." + ext +
+                                "' (STL, OBJ, PLY, OFF, glTF/GLB and the others assimp reads are known)");
         }
         r.format = ext;
         if (ext == "stl") io::check_stl(data);

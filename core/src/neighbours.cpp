@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <nanoflann.hpp>
+#include <numbers>
 
 namespace sprayplan {
 
@@ -88,7 +88,9 @@ Neighbourhood build(const Points& points, const Points& queries, int k, bool exc
 
 Neighbourhood nearest_others(const Points& points, int k) { return build(points, points, k, true); }
 
-Neighbourhood nearest_of(const Points& points, const Points& queries, int k) { return build(points, queries, k, false); }
+Neighbourhood nearest_of(const Points& points, const Points& queries, int k) {
+  return build(points, queries, k, false);
+}
 
 Neighbourhood nearest_others_alike(const Points& points, const Points& directions, double max_angle_deg, int k) {
   if (max_angle_deg >= 180) return build(points, points, k, true);

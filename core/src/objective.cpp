@@ -37,7 +37,7 @@ struct KernelArgs {
 // tables are gathers). A pair outside gets f = ∂f/∂d = 0 from the same arithmetic on safe values.
 template <class Real, bool Deriv>
 inline __attribute__((always_inline)) void pair_loop(const KernelArgs<Real>& a, std::int64_t count, Real* __restrict f,
-                                                      Real* __restrict fp) {
+                                                     Real* __restrict fp) {
   const Real* __restrict un = a.un;
   const Real* __restrict ell = a.ell;
   const Real* __restrict wm = a.w;
@@ -94,12 +94,16 @@ inline __attribute__((always_inline)) void pair_loop(const KernelArgs<Real>& a, 
 #endif
 
 SPRAYPLAN_KERNEL_CLONES void pair_kernel(const KernelArgs<float>& a, std::int64_t count, float* f, float* fp) {
-  if (fp) pair_loop<float, true>(a, count, f, fp);
-  else pair_loop<float, false>(a, count, f, fp);
+  if (fp)
+    pair_loop<float, true>(a, count, f, fp);
+  else
+    pair_loop<float, false>(a, count, f, fp);
 }
 SPRAYPLAN_KERNEL_CLONES void pair_kernel(const KernelArgs<double>& a, std::int64_t count, double* f, double* fp) {
-  if (fp) pair_loop<double, true>(a, count, f, fp);
-  else pair_loop<double, false>(a, count, f, fp);
+  if (fp)
+    pair_loop<double, true>(a, count, f, fp);
+  else
+    pair_loop<double, false>(a, count, f, fp);
 }
 
 std::uint64_t spread_bits(std::uint64_t v) {  // 21 bits to every third of 63
@@ -131,8 +135,9 @@ std::vector<Index> morton_order(const Points& p) {
     code[static_cast<size_t>(i)] = c;
   }
   std::sort(order.begin(), order.end(), [&](Index a, Index b) {
-    return code[static_cast<size_t>(a)] != code[static_cast<size_t>(b)] ? code[static_cast<size_t>(a)] < code[static_cast<size_t>(b)]
-                                                                           : a < b;
+    return code[static_cast<size_t>(a)] != code[static_cast<size_t>(b)]
+               ? code[static_cast<size_t>(a)] < code[static_cast<size_t>(b)]
+               : a < b;
   });
   return order;
 }
@@ -141,9 +146,12 @@ std::vector<Index> morton_order(const Points& p) {
 
 bool ObjectiveOptions::validate(std::string* error) const {
   std::ostringstream why;
-  if (!(cd >= 0) || !std::isfinite(cd)) why << "cd must be a finite number >= 0, got " << cd;
-  else if (!(ct >= 0) || !std::isfinite(ct)) why << "ct must be a finite number >= 0, got " << ct;
-  else if (neighbours < 1 || neighbours > 64) why << "neighbours must lie in [1, 64], got " << neighbours;
+  if (!(cd >= 0) || !std::isfinite(cd))
+    why << "cd must be a finite number >= 0, got " << cd;
+  else if (!(ct >= 0) || !std::isfinite(ct))
+    why << "ct must be a finite number >= 0, got " << ct;
+  else if (neighbours < 1 || neighbours > 64)
+    why << "neighbours must lie in [1, 64], got " << neighbours;
   else if (!(neighbour_max_angle_deg > 0 && neighbour_max_angle_deg <= 180))
     why << "neighbour_max_angle_deg must lie in (0, 180], got " << neighbour_max_angle_deg;
   else if (!(mask_tolerance_mm > 0) || !std::isfinite(mask_tolerance_mm))
@@ -318,7 +326,8 @@ void Objective::build_kernel(const ObjectiveOptions& opt) {
   std::partial_sum(gun_slot_offsets_.begin(), gun_slot_offsets_.end(), gun_slot_offsets_.begin());
   gun_slot_.resize(block_gun_.size());
   std::vector<std::int64_t> fill(gun_slot_offsets_.begin(), gun_slot_offsets_.end() - 1);
-  for (size_t slot = 0; slot < block_gun_.size(); ++slot) gun_slot_[fill[block_gun_[slot]]++] = static_cast<std::int64_t>(slot);
+  for (size_t slot = 0; slot < block_gun_.size(); ++slot)
+    gun_slot_[fill[block_gun_[slot]]++] = static_cast<std::int64_t>(slot);
   slot_t_.assign(block_gun_.size(), 0.0);
   slot_d_.assign(block_gun_.size(), 0.0);
   slot_n_.assign(block_gun_.size(), 0);
@@ -339,8 +348,10 @@ void Objective::build_kernel(const ObjectiveOptions& opt) {
     using Real = typename std::decay_t<decltype(soa.un)>::value_type;
     soa.h.resize(2 * kProfileSegments);
     soa.g.resize(2 * kImpactSegments);
-    for (int q = 0; q < kProfileSegments; ++q) soa.h[2 * q] = static_cast<Real>(hv[q]), soa.h[2 * q + 1] = static_cast<Real>(hv[q + 1] - hv[q]);
-    for (int q = 0; q < kImpactSegments; ++q) soa.g[2 * q] = static_cast<Real>(gv[q]), soa.g[2 * q + 1] = static_cast<Real>(gv[q + 1] - gv[q]);
+    for (int q = 0; q < kProfileSegments; ++q)
+      soa.h[2 * q] = static_cast<Real>(hv[q]), soa.h[2 * q + 1] = static_cast<Real>(hv[q + 1] - hv[q]);
+    for (int q = 0; q < kImpactSegments; ++q)
+      soa.g[2 * q] = static_cast<Real>(gv[q]), soa.g[2 * q + 1] = static_cast<Real>(gv[q + 1] - gv[q]);
     soa.un.resize(static_cast<size_t>(np));
     soa.ell.resize(static_cast<size_t>(np));
     soa.w.resize(static_cast<size_t>(np));
@@ -361,8 +372,10 @@ void Objective::build_kernel(const ObjectiveOptions& opt) {
       }
     }
   };
-  if (single_) fill_soa(soa_f_);
-  else fill_soa(soa_d_);
+  if (single_)
+    fill_soa(soa_f_);
+  else
+    fill_soa(soa_d_);
 }
 
 template <class Real>
@@ -370,8 +383,10 @@ void Objective::pass_blocks(Pass mode, const Eigen::VectorXd& d, const Eigen::Ve
                             Index* m_k) const {
   const bool count = m_k != nullptr;
   const PairSoa<Real>& soa = [&]() -> const PairSoa<Real>& {
-    if constexpr (std::is_same_v<Real, float>) return soa_f_;
-    else return soa_d_;
+    if constexpr (std::is_same_v<Real, float>)
+      return soa_f_;
+    else
+      return soa_d_;
   }();
   const Index m = num_samples();
   const double q = model_.flow_rate();
@@ -394,9 +409,17 @@ void Objective::pass_blocks(Pass mode, const Eigen::VectorXd& d, const Eigen::Ve
         dl[l] = static_cast<Real>(d[j]);
         tl[l] = t[j];
       }
-      const KernelArgs<Real> args{soa.un.data() + pb, soa.ell.data() + pb, soa.w.data() + pb, soa.nm.data() + pb,
-                                  local_gun_.data() + pb, dl.data(), soa.h.data(), soa.g.data(),
-                                  static_cast<Real>(h_scale_), static_cast<Real>(g_scale_), static_cast<Real>(tan_gamma_)};
+      const KernelArgs<Real> args{soa.un.data() + pb,
+                                  soa.ell.data() + pb,
+                                  soa.w.data() + pb,
+                                  soa.nm.data() + pb,
+                                  local_gun_.data() + pb,
+                                  dl.data(),
+                                  soa.h.data(),
+                                  soa.g.data(),
+                                  static_cast<Real>(h_scale_),
+                                  static_cast<Real>(g_scale_),
+                                  static_cast<Real>(tan_gamma_)};
       pair_kernel(args, b.pair_end - pb, f.data(), deriv ? fp.data() : nullptr);
       double* __restrict st = slot_t_.data() + b.gun_begin;
       double* __restrict sd = slot_d_.data() + b.gun_begin;
@@ -466,8 +489,10 @@ void Objective::pass(Pass mode, const Eigen::VectorXd& d, const Eigen::VectorXd&
   a.resize(num_samples());
   const bool count = m_k && mode == Pass::kGradient;
   if (count) m_k->assign(static_cast<size_t>(num_guns()), 0);
-  if (single_) pass_blocks<float>(mode, d, t, a, count ? m_k->data() : nullptr);
-  else pass_blocks<double>(mode, d, t, a, count ? m_k->data() : nullptr);
+  if (single_)
+    pass_blocks<float>(mode, d, t, a, count ? m_k->data() : nullptr);
+  else
+    pass_blocks<double>(mode, d, t, a, count ? m_k->data() : nullptr);
   pair_evaluations_ += pairs_.size();
 }
 

@@ -157,7 +157,8 @@ RawMesh read_off(std::string_view data) {
   raw.triangles.reserve(static_cast<std::size_t>(3 * std::min(nf, room)));
   for (std::int64_t v = 0; v < nv; ++v) {
     if (!lines.next(line)) {
-      throw ReadFailure("file is truncated (expected " + std::to_string(nv) + " vertices, found " + std::to_string(v) + ")");
+      throw ReadFailure("file is truncated (expected " + std::to_string(nv) + " vertices, found " + std::to_string(v) +
+                        ")");
     }
     double p[3];
     for (int c = 0; c < 3; ++c) p[c] = number(line, static_cast<std::size_t>(c), "a coordinate");
@@ -169,7 +170,8 @@ RawMesh read_off(std::string_view data) {
   }
   for (std::int64_t f = 0; f < nf; ++f) {
     if (!lines.next(line)) {
-      throw ReadFailure("file is truncated (expected " + std::to_string(nf) + " faces, found " + std::to_string(f) + ")");
+      throw ReadFailure("file is truncated (expected " + std::to_string(nf) + " faces, found " + std::to_string(f) +
+                        ")");
     }
     const std::int64_t n = integer(line, 0, "the number of the face's vertices");
     if (n < 0 || static_cast<std::size_t>(n) + 1 > line.words.size()) {

@@ -92,7 +92,8 @@ OrientationReport orient_outward(Mesh& mesh) {
       if (closed[comp[f]]) shell_faces.push_back(f);
     shells.vertices = mesh.vertices;
     shells.faces.resize(static_cast<Index>(shell_faces.size()), 3);
-    for (size_t k = 0; k < shell_faces.size(); ++k) shells.faces.row(static_cast<Index>(k)) = mesh.faces.row(shell_faces[k]);
+    for (size_t k = 0; k < shell_faces.size(); ++k)
+      shells.faces.row(static_cast<Index>(k)) = mesh.faces.row(shell_faces[k]);
     const SurfaceQuery query(shells);
     const double diag = bounding_box(mesh).diagonal().norm();
     // Probe faces: the largest of each component, so that a ray starts well inside a face.

@@ -13,8 +13,8 @@
 #include "process_report.h"
 #include "sprayplan/atomic_file.h"
 #include "sprayplan/colour_scale.h"
-#include "sprayplan/report_html.h"
 #include "sprayplan/error.h"
+#include "sprayplan/report_html.h"
 
 namespace sprayplan {
 
@@ -110,8 +110,10 @@ VertexColors error_colors(const Eigen::VectorXd& e, double scale) {
   for (Index i = 0; i < e.size(); ++i) {
     const double x = std::clamp(e[i] / scale, -1.0, 1.0);
     const auto fade = static_cast<std::uint8_t>(std::lround(255 * (1 - std::abs(x))));
-    if (x >= 0) c.row(i) << 255, fade, fade;
-    else c.row(i) << fade, fade, 255;
+    if (x >= 0)
+      c.row(i) << 255, fade, fade;
+    else
+      c.row(i) << fade, fade, 255;
   }
   return c;
 }
@@ -137,8 +139,8 @@ void write_guns_csv(const std::string& path, const GunState& g, const std::vecto
   const Points pos = g.positions();
   for (Index j = 0; j < g.size(); ++j) {
     std::fprintf(f, "%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d", j, g.base(j, 0),
-                 g.base(j, 1), g.base(j, 2), g.direction(j, 0), g.direction(j, 1), g.direction(j, 2),
-                 g.distance_mm[j], g.time_s[j], pos(j, 0), pos(j, 1), pos(j, 2),
+                 g.base(j, 1), g.base(j, 2), g.direction(j, 0), g.direction(j, 1), g.direction(j, 2), g.distance_mm[j],
+                 g.time_s[j], pos(j, 0), pos(j, 1), pos(j, 2),
                  static_cast<size_t>(j) < on_strip.size() ? on_strip[j] : 0);
     if (own) std::fprintf(f, ",%.17g,%.17g", g.interval.lo_mm[j], g.interval.hi_mm[j]);
     std::fprintf(f, "\n");
@@ -177,7 +179,8 @@ GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_st
       if (k >= cells.size()) throw input_error(where() + ": too few columns (no " + name + ")");
       char* end = nullptr;
       const double v = std::strtod(cells[k].c_str(), &end);
-      if (cells[k].empty() || *end != '\0') throw input_error(where() + ": " + name + " is not a number: '" + io::quote_token(cells[k]) + "'");
+      if (cells[k].empty() || *end != '\0')
+        throw input_error(where() + ": " + name + " is not a number: '" + io::quote_token(cells[k]) + "'");
       if (!std::isfinite(v)) throw input_error(where() + ": " + name + " is not finite");
       return v;
     };
@@ -234,7 +237,8 @@ GunState read_guns_csv(const std::string& path, std::vector<std::uint8_t>* on_st
   return g;
 }
 
-void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& info, const ReportHtmlOptions& html_options) {
+void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& info,
+                   const ReportHtmlOptions& html_options) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw environment_error("cannot create output folder '" + dir + "': " + ec.message());
@@ -255,8 +259,10 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
   VertexColors colors(ply_e.size(), 3);
   for (Index i = 0; i < ply_e.size(); ++i) {
     Rgb c = errors.rgb(ply_e[i]);
-    if (have_map && map.masked[static_cast<size_t>(i)]) c = kMaskedColour;
-    else if (have_map && !map.reachable[static_cast<size_t>(i)]) c = kUnreachableColour;
+    if (have_map && map.masked[static_cast<size_t>(i)])
+      c = kMaskedColour;
+    else if (have_map && !map.reachable[static_cast<size_t>(i)])
+      c = kUnreachableColour;
     colors.row(i) << c[0], c[1], c[2];
   }
   PlyWriteOptions po;
@@ -266,12 +272,16 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
     reachable_column.resize(map.mesh.num_vertices());
     for (Index i = 0; i < reachable_column.size(); ++i) reachable_column[i] = map.reachable[static_cast<size_t>(i)];
     write_ply(dir + "/coating.ply", ply_mesh,
-              {{"thickness_mm", &map.thickness_mm}, {"target_mm", &map.target_mm}, {"rel_error", &map.rel_error},
+              {{"thickness_mm", &map.thickness_mm},
+               {"target_mm", &map.target_mm},
+               {"rel_error", &map.rel_error},
                {"reachable", &reachable_column}},
               po);
   } else {
     write_ply(dir + "/coating.ply", ply_mesh,
-              {{"thickness_mm", &r.vertex_thickness_mm}, {"target_mm", &r.vertex_target_mm}, {"rel_error", &r.vertex_rel_error}},
+              {{"thickness_mm", &r.vertex_thickness_mm},
+               {"target_mm", &r.vertex_target_mm},
+               {"rel_error", &r.vertex_rel_error}},
               po);
   }
   const ReportHtmlSummary html = write_report_html(dir, r, info, html_options);
@@ -336,7 +346,8 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                         "five evenly spaced distances over [distance_lo_mm, distance_hi_mm] or at distance_mm is at "
                         "least parameters.min_reach_pct percent of H(0)*zeta(0)/d_mid^2 (d_mid: the middle of "
                         "[distance_min_mm, distance_max_mm]); min_reach_pct 0: any such pair"}};
-  json stats = {{"all", stats_json(r.samples.all)}, {"interior", stats_json(r.samples.inner)},
+  json stats = {{"all", stats_json(r.samples.all)},
+                {"interior", stats_json(r.samples.inner)},
                 {"interior_definition_mm", r.options.footprint_radius_mm()}};
   if (r.dense.points.size() > 0)
     stats["dense"] = {{"all", stats_json(r.dense.all)},
@@ -358,10 +369,11 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                 {"unreachable_area_mm2", e.unreachable_share() * r.surface_area_mm2}};
   };
   rep["reachability"] = {{"samples", reach_json(r.samples)}};
-  rep["recomputation_check"] = {{"points", r.recompute.points},
-                                {"max_abs_diff_over_target", r.recompute.max_abs_diff_over_target},
-                                {"worst_sample", r.recompute.worst_point},
-                                {"method", "every gun tried per point, std::acos, own table interpolation, robust ray cast"}};
+  rep["recomputation_check"] = {
+      {"points", r.recompute.points},
+      {"max_abs_diff_over_target", r.recompute.max_abs_diff_over_target},
+      {"worst_sample", r.recompute.worst_point},
+      {"method", "every gun tried per point, std::acos, own table interpolation, robust ray cast"}};
   if (r.dense.points.size() > 0) rep["reachability"]["dense"] = reach_json(r.dense);
   {
     json levels_adm = json::array();
@@ -405,10 +417,13 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                    {"strip_width_mm", r.strip_width_mm},
                    {"strip_area_mm2", r.strip_area_mm2}};
   if (r.guns.size() > 0)
-    rep["guns"] = {{"distance_mm", {{"min", r.guns.distance_mm.minCoeff()},
-                                    {"mean", r.guns.distance_mm.mean()},
-                                    {"max", r.guns.distance_mm.maxCoeff()}}},
-                   {"time_s", {{"min", r.guns.time_s.minCoeff()}, {"mean", r.guns.time_s.mean()}, {"max", r.guns.time_s.maxCoeff()}}}};
+    rep["guns"] = {
+        {"distance_mm",
+         {{"min", r.guns.distance_mm.minCoeff()},
+          {"mean", r.guns.distance_mm.mean()},
+          {"max", r.guns.distance_mm.maxCoeff()}}},
+        {"time_s",
+         {{"min", r.guns.time_s.minCoeff()}, {"mean", r.guns.time_s.mean()}, {"max", r.guns.time_s.maxCoeff()}}}};
   json timings = json::object();
   double total = 0;
   for (const auto& [name, s] : r.timings_s) {
@@ -440,10 +455,14 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                    {"interior_mean_abs_rel_error", w.interior_mean_abs_rel_error},
                    {"interior_max_abs_rel_error", w.interior_max_abs_rel_error},
                    {"judged_on", w.judged_apart ? "judge set" : "samples"}});
-    if (w.round > 0) history.push_back({{"level", r.hierarchy.levels.back().level}, {"phase", "wls"}, {"round", w.round}, {"z", w.solve.history}});
+    if (w.round > 0)
+      history.push_back(
+          {{"level", r.hierarchy.levels.back().level}, {"phase", "wls"}, {"round", w.round}, {"z", w.solve.history}});
   }
   rep["objective_history"] = history;
-  rep["solver"] = {{"levels", levels}, {"wls_rounds", wls}, {"kept_wls_round", r.hierarchy.kept_round},
+  rep["solver"] = {{"levels", levels},
+                   {"wls_rounds", wls},
+                   {"kept_wls_round", r.hierarchy.kept_round},
                    {"pair_evaluations", r.hierarchy.pair_evaluations}};
   rep["parameters"] = parameters_json(r.options);
   add_process_parameters(rep["parameters"], r.options);
@@ -474,26 +493,29 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                            {"patches", dr.patches},
                            {"patches_reused", dr.patches_reused},
                            {"workers", dr.workers},
-                           {"partition", {{"method", "METIS k-way, area-weighted dual graph"},
-                                          {"imbalance", dr.partition_imbalance},
-                                          {"edge_cut", dr.partition_edge_cut}}},
+                           {"partition",
+                            {{"method", "METIS k-way, area-weighted dual graph"},
+                             {"imbalance", dr.partition_imbalance},
+                             {"edge_cut", dr.partition_edge_cut}}},
                            {"reassignments", dr.reassignments},
                            {"duplicate_results", dr.duplicate_results},
                            {"rejected_messages", dr.rejected_messages},
-                           {"timings_s", {{"setup", dr.setup_s},
-                                          {"decomposition", dr.decomposition_s},
-                                          {"patches", dr.patches_s},
-                                          {"global_descent", dr.global_descent_s},
-                                          {"waiting_for_workers", dr.worker_wait_s}}},
+                           {"timings_s",
+                            {{"setup", dr.setup_s},
+                             {"decomposition", dr.decomposition_s},
+                             {"patches", dr.patches_s},
+                             {"global_descent", dr.global_descent_s},
+                             {"waiting_for_workers", dr.worker_wait_s}}},
                            {"job_bytes", dr.job_bytes},
                            {"global_descent", summary_json(dr.global)},
-                           {"global_wls_rounds", [&] {
+                           {"global_wls_rounds",
+                            [&] {
                               json a = json::array();
                               for (const WlsRound& w : dr.global_wls)
                                 a.push_back({{"round", w.round},
                                              {"solve", summary_json(w.solve)},
                                              {"interior_max_abs_rel_error", w.interior_max_abs_rel_error},
-                   {"judged_on", w.judged_apart ? "judge set" : "samples"}});
+                                             {"judged_on", w.judged_apart ? "judge set" : "samples"}});
                               return a;
                             }()},
                            {"global_kept_round", dr.global_kept_round},
@@ -511,18 +533,19 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
       classes.push_back({{"from_pct", k == 0 ? json(nullptr) : json(100 * errors.bounds[k - 1])},
                          {"to_pct", k == errors.bounds.size() ? json(nullptr) : json(100 * errors.bounds[k])},
                          {"color", hex(errors.colours[k])}});
-    rep["coating_ply"] = {{"vertices", ply_mesh.num_vertices()},
-                          {"triangles", ply_mesh.num_faces()},
-                          {"max_edge_mm", map.max_edge_mm},
-                          {"subdivision_complete", map.complete},
-                          {"rule",
-                           "the workpiece with every edge longer than max_edge_mm split at its midpoint (no new "
-                           "geometry); its first vertices are the workpiece's; each vertex evaluated like a sample with "
-                           "the vertex normal; colours: the fixed relative-error classes below (red thicker, blue "
-                           "thinner), unreachable and masked surface apart"},
-                          {"color_classes_rel_error", classes},
-                          {"color_unreachable", hex(kUnreachableColour)},
-                          {"color_masked", hex(kMaskedColour)}};
+    rep["coating_ply"] = {
+        {"vertices", ply_mesh.num_vertices()},
+        {"triangles", ply_mesh.num_faces()},
+        {"max_edge_mm", map.max_edge_mm},
+        {"subdivision_complete", map.complete},
+        {"rule",
+         "the workpiece with every edge longer than max_edge_mm split at its midpoint (no new "
+         "geometry); its first vertices are the workpiece's; each vertex evaluated like a sample with "
+         "the vertex normal; colours: the fixed relative-error classes below (red thicker, blue "
+         "thinner), unreachable and masked surface apart"},
+        {"color_classes_rel_error", classes},
+        {"color_unreachable", hex(kUnreachableColour)},
+        {"color_masked", hex(kMaskedColour)}};
     const ColourScale thick = report_thickness_scale(r);
     rep["report_html"] = {{"file", "report.html"},
                           {"bytes", html.bytes},

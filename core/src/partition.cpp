@@ -43,16 +43,18 @@ std::vector<Index> partition_faces(const Mesh& mesh, const MeshTopology& topo, c
     // Integer weights: work in units of a millionth of the total, at least 1.
     const double total = work.sum();
     std::vector<idx_t> vwgt(static_cast<size_t>(nf));
-    for (Index f = 0; f < nf; ++f) vwgt[f] = std::max<idx_t>(1, static_cast<idx_t>(std::llround(1e6 * work[f] / total)));
+    for (Index f = 0; f < nf; ++f)
+      vwgt[f] = std::max<idx_t>(1, static_cast<idx_t>(std::llround(1e6 * work[f] / total)));
     idx_t n = nf, ncon = 1, nparts = opt.parts, objval = 0;
     idx_t options[METIS_NOPTIONS];
     METIS_SetDefaultOptions(options);
     options[METIS_OPTION_SEED] = opt.seed;
     options[METIS_OPTION_CONTIG] = 0;  // disconnected workpieces are allowed
     std::vector<idx_t> out(static_cast<size_t>(nf));
-    const int status = METIS_PartGraphKway(&n, &ncon, xadj.data(), adjncy.data(), vwgt.data(), nullptr, nullptr, &nparts,
-                                           nullptr, nullptr, options, &objval, out.data());
-    if (status != METIS_OK) throw environment_error("METIS could not partition the workpiece (status " + std::to_string(status) + ")");
+    const int status = METIS_PartGraphKway(&n, &ncon, xadj.data(), adjncy.data(), vwgt.data(), nullptr, nullptr,
+                                           &nparts, nullptr, nullptr, options, &objval, out.data());
+    if (status != METIS_OK)
+      throw environment_error("METIS could not partition the workpiece (status " + std::to_string(status) + ")");
     for (Index f = 0; f < nf; ++f) part[f] = static_cast<Index>(out[f]);
     if (summary) summary->edge_cut = static_cast<Index>(objval);
   }

@@ -1,5 +1,4 @@
 #include "sprayplan/planner.h"
-#include "sprayplan/stopwatch.h"
 
 #include <algorithm>
 #include <chrono>
@@ -15,6 +14,7 @@
 #include "sprayplan/mesh_io.h"
 #include "sprayplan/random.h"
 #include "sprayplan/reach.h"
+#include "sprayplan/stopwatch.h"
 #include "sprayplan/subdivision.h"
 #include "sprayplan/surface_query.h"
 #include "sprayplan/visibility_egl.h"
@@ -74,17 +74,18 @@ void evaluate_points(PlanResult& r, EvaluatedPoints& e, OcclusionBackend& backen
   // Candidates over each gun's whole interval, occlusion from its final position: the pairs
   // that decide reachability. The thickness is the same as from the final cones alone, since
   // f tests the cone and the facing at the current distance.
-  const PairSet pairs =
-      compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend, nullptr, r.guns.interval);
+  const PairSet pairs = compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend,
+                                           nullptr, r.guns.interval);
   e.pairs = pairs.size();
   e.thickness_mm = simulate_thickness(*r.model, e.points.position, e.points.normal, r.guns, pairs);
   e.rel_error = relative_errors(e.thickness_mm, e.target_mm);
   const Index m = e.points.size();
   const PlanOptions& o = r.options;
   const double d_mid = 0.5 * (o.distance_min_mm + o.distance_max_mm);
-  e.reachable = reachable_samples(*r.model, e.points.position, e.points.normal, r.guns.base, r.guns.direction,
-                                  r.guns.interval.lo_mm, r.guns.interval.hi_mm, o.distance_min_mm, o.distance_max_mm,
-                                  pairs, o.min_reach_pct / 100 * nominal_influence(*r.model, d_mid), &r.guns.distance_mm);
+  e.reachable =
+      reachable_samples(*r.model, e.points.position, e.points.normal, r.guns.base, r.guns.direction,
+                        r.guns.interval.lo_mm, r.guns.interval.hi_mm, o.distance_min_mm, o.distance_max_mm, pairs,
+                        o.min_reach_pct / 100 * nominal_influence(*r.model, d_mid), &r.guns.distance_mm);
   // Masked surface is judged by its deposit alone (MaskDeposit): it needs no gun.
   std::vector<std::uint8_t> coated = e.reachable;
   for (Index i = 0; i < m; ++i) coated[i] = e.reachable[i] && !e.masked[i];
@@ -122,18 +123,20 @@ void add_quality_warnings(PlanResult& r) {
   const PlanOptions& o = r.options;
   auto unreachable = [&](const EvaluatedPoints& e, const char* set) {
     if (e.unreachable_share() > 0.01)
-      r.warnings.push_back(percent(e.unreachable_share()) + " of the surface (" + std::to_string(e.unreachable) + " " +
-                           set + ", about " + std::to_string(static_cast<long>(e.unreachable_share() * r.surface_area_mm2)) +
-                           " mm²) is unreachable: no admissible gun " +
-                           (o.min_reach_pct > 0 ? "coats it at " + percent(o.min_reach_pct / 100) + " of its nominal rate"
-                                                : std::string("sprays it")) +
-                           " (samples.csv column 'reachable')");
+      r.warnings.push_back(
+          percent(e.unreachable_share()) + " of the surface (" + std::to_string(e.unreachable) + " " + set +
+          ", about " + std::to_string(static_cast<long>(e.unreachable_share() * r.surface_area_mm2)) +
+          " mm²) is unreachable: no admissible gun " +
+          (o.min_reach_pct > 0 ? "coats it at " + percent(o.min_reach_pct / 100) + " of its nominal rate"
+                               : std::string("sprays it")) +
+          " (samples.csv column 'reachable')");
   };
   unreachable(r.samples, "samples");
   if (r.dense.points.size() > 0 && r.samples.unreachable_share() <= 0.01) unreachable(r.dense, "dense points");
   if (r.samples.inner.count > 0 && 100 * r.samples.inner.max_abs_rel_error > o.warn_above_pct)
-    r.warnings.push_back("interior maximum error " + percent(r.samples.inner.max_abs_rel_error) + " exceeds --warn-above " +
-                         percent(o.warn_above_pct / 100) + " (interior mean " + percent(r.samples.inner.mean_abs_rel_error) + ")");
+    r.warnings.push_back("interior maximum error " + percent(r.samples.inner.max_abs_rel_error) +
+                         " exceeds --warn-above " + percent(o.warn_above_pct / 100) + " (interior mean " +
+                         percent(r.samples.inner.mean_abs_rel_error) + ")");
   if (!r.admissibility.empty() && r.admissibility.back().dropped > 0) {
     const AdmissibilitySummary& a = r.admissibility.back();
     if (r.guns_input_given)
@@ -141,10 +144,11 @@ void add_quality_warnings(PlanResult& r) {
                            " given guns stand inside the part, behind a wall or within the clearance " +
                            std::to_string(o.clearance_mm) + " mm of it");
     else
-      r.warnings.push_back(std::to_string(a.dropped) + " of " + std::to_string(a.guns) +
-                           " guns of the finest level dropped: no distance in [d_min, d_max] is free of the part with " +
-                           "the clearance " + std::to_string(o.clearance_mm) + " mm (" + std::to_string(a.shortened) +
-                           " more kept with a shorter interval)");
+      r.warnings.push_back(
+          std::to_string(a.dropped) + " of " + std::to_string(a.guns) +
+          " guns of the finest level dropped: no distance in [d_min, d_max] is free of the part with " +
+          "the clearance " + std::to_string(o.clearance_mm) + " mm (" + std::to_string(a.shortened) +
+          " more kept with a shorter interval)");
   }
   if (r.recompute.max_abs_diff_over_target > 1e-3)
     r.warnings.push_back("recomputation mismatch: at sample " + std::to_string(r.recompute.worst_point) +
@@ -193,8 +197,8 @@ void finish_plan(PlanResult& r, OcclusionBackend& backend, const ProgressFn& pro
     c.complete = sub.complete;
     const Points pos = c.mesh.vertices, nrm = vertex_normals(c.mesh);
     const SampleIndex index(pos, nrm);
-    const PairSet pairs =
-        compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend, nullptr, r.guns.interval);
+    const PairSet pairs = compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend,
+                                             nullptr, r.guns.interval);
     c.thickness_mm = simulate_thickness(*r.model, pos, nrm, r.guns, pairs);
     c.target_mm =
         c.mesh.has_target() ? c.mesh.vertex_target_mm : Eigen::VectorXd::Constant(c.mesh.num_vertices(), o.target_mm);
@@ -210,8 +214,7 @@ void finish_plan(PlanResult& r, OcclusionBackend& backend, const ProgressFn& pro
                                     o.min_reach_pct / 100 * nominal_influence(*r.model, d_mid), &r.guns.distance_mm);
     const Index v0 = r.mesh.num_vertices();
     r.vertex_thickness_mm = c.thickness_mm.head(v0);
-    r.vertex_target_mm =
-        r.mesh.has_target() ? r.mesh.vertex_target_mm : Eigen::VectorXd::Constant(v0, o.target_mm);
+    r.vertex_target_mm = r.mesh.has_target() ? r.mesh.vertex_target_mm : Eigen::VectorXd::Constant(v0, o.target_mm);
     r.vertex_rel_error = relative_errors(r.vertex_thickness_mm, r.vertex_target_mm);
   }
   {
@@ -223,7 +226,8 @@ void finish_plan(PlanResult& r, OcclusionBackend& backend, const ProgressFn& pro
   add_quality_warnings(r);
   r.total_spray_time_s = r.guns.time_s.sum();
   const EvaluatedPoints& best = r.dense.points.size() > 0 ? r.dense : r.samples;
-  r.deposited_volume_mm3 = best.points.size() > 0 ? best.thickness_mm.sum() * r.surface_area_mm2 / best.points.size() : 0;
+  r.deposited_volume_mm3 =
+      best.points.size() > 0 ? best.thickness_mm.sum() * r.surface_area_mm2 / best.points.size() : 0;
   const double sprayed = r.model->flow_rate() * r.total_spray_time_s;
   r.transfer_efficiency = sprayed > 0 ? r.deposited_volume_mm3 / sprayed : 0;
 }
@@ -425,8 +429,8 @@ PlanSetup prepare_plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progre
     Timer timer{r, "directions"};
     r.strip_width_mm = o.strip_width_mm();
     const bool split = o.crease_directions || (o.crease_strips && r.strip_width_mm > 0);
-    surface = build_gun_surface(r.mesh, r.topology, r.strip_width_mm, 5, split ? o.crease_angle_deg : 180,
-                                o.crease_strips);
+    surface =
+        build_gun_surface(r.mesh, r.topology, r.strip_width_mm, 5, split ? o.crease_angle_deg : 180, o.crease_strips);
     r.strip_area_mm2 = surface.strip_area_mm2();
   }
   notice(progress, "gun levels");
@@ -490,7 +494,8 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
     position.conservativeResize(m + k, 3), normal.conservativeResize(m + k, 3), target.conservativeResize(m + k);
     position.bottomRows(k) = rim.position, normal.bottomRows(k) = rim.normal, target.tail(k).setZero();
     const double radius = o.footprint_radius_mm();
-    const std::vector<std::uint8_t> inner = interior_mask(boundary_distance(r.mesh, r.topology, rim.position, radius), radius);
+    const std::vector<std::uint8_t> inner =
+        interior_mask(boundary_distance(r.mesh, r.topology, rim.position, radius), radius);
     interior.insert(interior.end(), inner.begin(), inner.end());
     // A Turk sample stands for a spacing² of surface, a rim point for rim_spacing of that along
     // the rim: weighed by its share, the row counts like one row of masked samples, only seen

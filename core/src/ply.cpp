@@ -42,13 +42,17 @@ std::optional<PlyType> parse_type(std::string_view s) {
 std::size_t type_size(PlyType t) {
   switch (t) {
     case PlyType::kInt8:
-    case PlyType::kUInt8: return 1;
+    case PlyType::kUInt8:
+      return 1;
     case PlyType::kInt16:
-    case PlyType::kUInt16: return 2;
+    case PlyType::kUInt16:
+      return 2;
     case PlyType::kInt32:
     case PlyType::kUInt32:
-    case PlyType::kFloat32: return 4;
-    case PlyType::kFloat64: return 8;
+    case PlyType::kFloat32:
+      return 4;
+    case PlyType::kFloat64:
+      return 8;
   }
   return 0;
 }
@@ -173,7 +177,8 @@ struct Truncated {};
 class BinarySource {
  public:
   BinarySource(std::string_view data, bool big_endian)
-      : p_(reinterpret_cast<const unsigned char*>(data.data())), end_(p_ + data.size()),
+      : p_(reinterpret_cast<const unsigned char*>(data.data())),
+        end_(p_ + data.size()),
         swap_(big_endian != (std::endian::native == std::endian::big)) {}
 
   double scalar(PlyType t, const std::string& /*name*/) {
@@ -184,14 +189,22 @@ class BinarySource {
     p_ += n;
     if (swap_) std::reverse(b, b + n);
     switch (t) {
-      case PlyType::kInt8: return static_cast<double>(static_cast<std::int8_t>(b[0]));
-      case PlyType::kUInt8: return static_cast<double>(b[0]);
-      case PlyType::kInt16: return static_cast<double>(load<std::int16_t>(b));
-      case PlyType::kUInt16: return static_cast<double>(load<std::uint16_t>(b));
-      case PlyType::kInt32: return static_cast<double>(load<std::int32_t>(b));
-      case PlyType::kUInt32: return static_cast<double>(load<std::uint32_t>(b));
-      case PlyType::kFloat32: return static_cast<double>(load<float>(b));
-      case PlyType::kFloat64: return load<double>(b);
+      case PlyType::kInt8:
+        return static_cast<double>(static_cast<std::int8_t>(b[0]));
+      case PlyType::kUInt8:
+        return static_cast<double>(b[0]);
+      case PlyType::kInt16:
+        return static_cast<double>(load<std::int16_t>(b));
+      case PlyType::kUInt16:
+        return static_cast<double>(load<std::uint16_t>(b));
+      case PlyType::kInt32:
+        return static_cast<double>(load<std::int32_t>(b));
+      case PlyType::kUInt32:
+        return static_cast<double>(load<std::uint32_t>(b));
+      case PlyType::kFloat32:
+        return static_cast<double>(load<float>(b));
+      case PlyType::kFloat64:
+        return load<double>(b);
     }
     return 0;
   }
@@ -262,8 +275,8 @@ class AsciiSource {
   static bool is_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v'; }
 
   [[noreturn]] void fail_token(std::string_view tok, const std::string& name, const char* what) const {
-    throw ReadFailure("line " + std::to_string(line_) + ": expected " + what + " for property '" + name +
-                      "', found '" + quote_token(tok) + "'");
+    throw ReadFailure("line " + std::to_string(line_) + ": expected " + what + " for property '" + name + "', found '" +
+                      quote_token(tok) + "'");
   }
 
   std::string_view data_;
@@ -348,7 +361,8 @@ RawMesh read_body(const Header& h, Source& src) {
           if (p.list) {
             const double n = src.scalar(p.count_type, p.name);
             if (n < 0) {
-              throw ReadFailure(plural(e) + " item " + std::to_string(i) + ": negative list length for '" + p.name + "'");
+              throw ReadFailure(plural(e) + " item " + std::to_string(i) + ": negative list length for '" + p.name +
+                                "'");
             }
             const auto count = static_cast<std::uint64_t>(n);
             if (is_face && static_cast<int>(k) == index_prop) {
@@ -370,8 +384,8 @@ RawMesh read_body(const Header& h, Source& src) {
         } else if (is_face) {
           for (const double x : poly) {
             if (!(x >= 0 && x < nv) || x != std::floor(x)) {
-              throw ReadFailure("face " + std::to_string(i) + " refers to vertex " + format_double(x) + ", but there are " +
-                                std::to_string(nv) + " vertices (numbered from 0)");
+              throw ReadFailure("face " + std::to_string(i) + " refers to vertex " + format_double(x) +
+                                ", but there are " + std::to_string(nv) + " vertices (numbered from 0)");
             }
           }
           if (poly.size() < 3) {

@@ -21,8 +21,12 @@ json band_json(const ToleranceBand& b) {
 }
 
 json deposit_json(const MaskDeposit& m) {
-  return {{"points", m.points},         {"area_mm2", m.area_mm2},       {"mean_um", m.mean_um},
-          {"max_um", m.max_um},         {"p95_um", m.p95_um},           {"above_tolerance_share", m.above_tolerance},
+  return {{"points", m.points},
+          {"area_mm2", m.area_mm2},
+          {"mean_um", m.mean_um},
+          {"max_um", m.max_um},
+          {"p95_um", m.p95_um},
+          {"above_tolerance_share", m.above_tolerance},
           {"deposited_volume_mm3", m.volume_mm3}};
 }
 
@@ -30,11 +34,12 @@ json deposit_json(const MaskDeposit& m) {
 
 json quality_json(const PlanResult& r) {
   const PlanOptions& o = r.options;
-  json q = {{"tolerance_pct", o.tolerance_pct},
-            {"rule",
-             "area shares of the reachable coated surface with |A - S| <= tolerance * S (inside), A above or below; "
-             "each point of an even (Turk) distribution stands for the same area; masked and unreachable surface apart"},
-            {"samples", band_json(r.samples.band)}};
+  json q = {
+      {"tolerance_pct", o.tolerance_pct},
+      {"rule",
+       "area shares of the reachable coated surface with |A - S| <= tolerance * S (inside), A above or below; "
+       "each point of an even (Turk) distribution stands for the same area; masked and unreachable surface apart"},
+      {"samples", band_json(r.samples.band)}};
   if (r.dense.points.size() > 0) q["dense"] = band_json(r.dense.band);
   const double sprayed = r.model->flow_rate() * r.total_spray_time_s;
   json material = {{"sprayed_volume_mm3", sprayed},
@@ -50,7 +55,8 @@ json quality_json(const PlanResult& r) {
 }
 
 json masks_json(const PlanResult& r) {
-  json m = {{"source", r.options.mask.mesh_path.empty() ? std::string("PLY vertex property 'mask'") : r.options.mask.mesh_path},
+  json m = {{"source",
+             r.options.mask.mesh_path.empty() ? std::string("PLY vertex property 'mask'") : r.options.mask.mesh_path},
             {"tolerance_um", r.options.mask.tolerance_um},
             {"rule",
              "a sample is masked where the interpolated vertex mask is >= 0.5; its target is 0 and its term in Z_e is "
@@ -65,12 +71,15 @@ json masks_json(const PlanResult& r) {
             {"samples", deposit_json(r.samples.mask)}};
   if (r.dense.points.size() > 0) m["dense"] = deposit_json(r.dense.mask);
   auto stats = [](const ErrorStats& e) {
-    return json{{"mean_abs_rel_error", e.mean_abs_rel_error}, {"max_abs_rel_error", e.max_abs_rel_error},
-                {"p95_abs_rel_error", e.p95_abs_rel_error}, {"count", e.count}};
+    return json{{"mean_abs_rel_error", e.mean_abs_rel_error},
+                {"max_abs_rel_error", e.max_abs_rel_error},
+                {"p95_abs_rel_error", e.p95_abs_rel_error},
+                {"count", e.count}};
   };
   m["ramp_band_mm"] = r.options.mask_band_mm();
-  m["beyond_ramp_band"] = {{"rule", "coated reachable points farther than ramp_band_mm (2 d_max tan gamma) from the mask's rim"},
-                           {"samples", stats(r.samples.beyond_mask_band)}};
+  m["beyond_ramp_band"] = {
+      {"rule", "coated reachable points farther than ramp_band_mm (2 d_max tan gamma) from the mask's rim"},
+      {"samples", stats(r.samples.beyond_mask_band)}};
   if (r.dense.points.size() > 0) m["beyond_ramp_band"]["dense"] = stats(r.dense.beyond_mask_band);
   return m;
 }

@@ -5,17 +5,20 @@
 
 namespace sprayplan {
 
-ToleranceBand tolerance_band(const Eigen::VectorXd& a, const Eigen::VectorXd& s, const std::vector<std::uint8_t>& counted,
-                             double tolerance_pct, double area_per_point) {
+ToleranceBand tolerance_band(const Eigen::VectorXd& a, const Eigen::VectorXd& s,
+                             const std::vector<std::uint8_t>& counted, double tolerance_pct, double area_per_point) {
   ToleranceBand b;
   b.tolerance_pct = tolerance_pct;
   const double p = tolerance_pct / 100;
   Index inside = 0, above = 0, below = 0;
   for (Index i = 0; i < a.size(); ++i) {
     if (!counted[static_cast<size_t>(i)]) continue;
-    if (a[i] > (1 + p) * s[i]) ++above;
-    else if (a[i] < (1 - p) * s[i]) ++below;
-    else ++inside;
+    if (a[i] > (1 + p) * s[i])
+      ++above;
+    else if (a[i] < (1 - p) * s[i])
+      ++below;
+    else
+      ++inside;
   }
   b.points = inside + above + below;
   b.area_mm2 = b.points * area_per_point;

@@ -12,9 +12,12 @@ namespace sprayplan {
 
 bool TurkOptions::validate(std::string* error) const {
   std::ostringstream why;
-  if (!(spacing_mm > 0) || !std::isfinite(spacing_mm)) why << "spacing_mm must be a positive number of mm, got " << spacing_mm;
-  else if (iterations < 0) why << "iterations must be >= 0, got " << iterations;
-  else if (!(repulsion_radius >= 1.0 && repulsion_radius <= 3.0)) why << "repulsion_radius must lie in [1, 3], got " << repulsion_radius;
+  if (!(spacing_mm > 0) || !std::isfinite(spacing_mm))
+    why << "spacing_mm must be a positive number of mm, got " << spacing_mm;
+  else if (iterations < 0)
+    why << "iterations must be >= 0, got " << iterations;
+  else if (!(repulsion_radius >= 1.0 && repulsion_radius <= 3.0))
+    why << "repulsion_radius must lie in [1, 3], got " << repulsion_radius;
   if (why.str().empty()) return true;
   if (error) *error = why.str();
   return false;
@@ -129,8 +132,8 @@ SurfacePoints distribute_points(const Mesh& mesh, const MeshTopology& topo, cons
   Random rng(opt.seed);
   for (Index i = 0; i < n; ++i) {
     const double u = rng.uniform() * acc;
-    const Index f = static_cast<Index>(std::min<std::ptrdiff_t>(
-        std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin(), mesh.num_faces() - 1));
+    const Index f = static_cast<Index>(
+        std::min<std::ptrdiff_t>(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin(), mesh.num_faces() - 1));
     const double r1 = std::sqrt(rng.uniform()), r2 = rng.uniform();
     out.face[i] = f;
     out.barycentric.row(i) << 1 - r1, r1 * (1 - r2), r1 * r2;
@@ -225,8 +228,8 @@ SurfacePoints distribute_points(const Mesh& mesh, const MeshTopology& topo, cons
     for (Index f = 0; f < mesh.num_faces(); ++f) {
       if (diameter[static_cast<size_t>(f)] <= typical) {
         const Eigen::Vector3d c = (mesh.corner(f, 0) + mesh.corner(f, 1) + mesh.corner(f, 2)) / 3;
-        coarse.for_each_within(c, radius + diameter[static_cast<size_t>(f)], [&](Index, double) { near_boundary[f] = 1; },
-                               nullptr);
+        coarse.for_each_within(
+            c, radius + diameter[static_cast<size_t>(f)], [&](Index, double) { near_boundary[f] = 1; }, nullptr);
         continue;
       }
       Eigen::AlignedBox3d box;

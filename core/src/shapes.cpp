@@ -393,7 +393,8 @@ SectionRow sample_section(const Section& section, double h, bool offset) {
     const std::vector<double> params = row_params(n, offset && n >= 3);
     row.piece_start.push_back(i == 0 ? 0 : row.points.size() - 1);
     row.piece_params.push_back(params);
-    for (size_t k = i == 0 ? 0 : 1; k < params.size(); ++k) row.points.push_back(section.at[i](params[k] * section.length[i]));
+    for (size_t k = i == 0 ? 0 : 1; k < params.size(); ++k)
+      row.points.push_back(section.at[i](params[k] * section.length[i]));
   }
   if (section.closed) row.points.pop_back();  // the first point again
   return row;
@@ -508,13 +509,9 @@ Mesh hat(const ShapeOptions& o) {
   const double height = hat_wall_height(o), r = o.fillet_radius_mm;
   const double top_half = kHatTop / 2, foot = top_half + height * std::tan(o.draft_deg * kPi / 180);
   // From +y to −y: along the section (−y on the top) × (+x) is up, the outside of the hat.
-  const FilletedPolyline line({{foot + kHatFlange, 0},
-                               {foot, 0},
-                               {top_half, height},
-                               {-top_half, height},
-                               {-foot, 0},
-                               {-foot - kHatFlange, 0}},
-                              {r, r, r, r});
+  const FilletedPolyline line(
+      {{foot + kHatFlange, 0}, {foot, 0}, {top_half, height}, {-top_half, height}, {-foot, 0}, {-foot - kHatFlange, 0}},
+      {r, r, r, r});
   Section section;
   section.add_polyline(line);
   StripMesher mesher;
@@ -528,9 +525,8 @@ constexpr double kLipHalfLength = 100, kLipY0 = 10, kLipY1 = 70, kLipThickness =
 
 Mesh rib_lip(const ShapeOptions& o) {
   const double h = o.edge_length_mm;
-  Mesh mesh = grid_surface(segments(kPlateX, h), segments(kPlateY, kRowRatio * h), [](double u, double v) {
-    return Vector3d((u - 0.5) * kPlateX, (v - 0.5) * kPlateY, 0);
-  });
+  Mesh mesh = grid_surface(segments(kPlateX, h), segments(kPlateY, kRowRatio * h),
+                           [](double u, double v) { return Vector3d((u - 0.5) * kPlateX, (v - 0.5) * kPlateY, 0); });
 
   {  // The rib: wall +y (up), top (towards −y), wall −y (down), open at the bottom.
     const double height = o.wall_height_mm.value_or(kRibHeight), t = kRibThickness / 2;

@@ -1,11 +1,12 @@
 #include "sprayplan/solver.h"
-#include "sprayplan/stopwatch.h"
 
 #include <LBFGSB.h>
 
 #include <chrono>
 #include <cmath>
 #include <sstream>
+
+#include "sprayplan/stopwatch.h"
 
 namespace sprayplan {
 
@@ -191,7 +192,7 @@ SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, con
       const bool held = (x[i] <= lb[i] && gi > 0) || (x[i] >= ub[i] && gi < 0);
       if (!held) pg = std::max(pg, std::abs(gi));
     }
-    s.termination = iterations >= opt.max_iterations ? Termination::kMaxIterations
+    s.termination = iterations >= opt.max_iterations                              ? Termination::kMaxIterations
                     : pg <= std::max(param.epsilon, param.epsilon_rel * x.norm()) ? Termination::kConverged
                                                                                   : Termination::kStalled;
   } catch (const std::exception&) {
@@ -221,33 +222,48 @@ std::optional<SolverKind> parse_solver(std::string_view name) {
 
 std::string_view solver_name(SolverKind k) {
   switch (k) {
-    case SolverKind::kNone: return "none";
-    case SolverKind::kDescent: return "descent";
-    case SolverKind::kLbfgsb: return "lbfgsb";
+    case SolverKind::kNone:
+      return "none";
+    case SolverKind::kDescent:
+      return "descent";
+    case SolverKind::kLbfgsb:
+      return "lbfgsb";
   }
   return "?";
 }
 
 std::string_view termination_name(Termination t) {
   switch (t) {
-    case Termination::kStepTooSmall: return "step too small";
-    case Termination::kStalled: return "stalled";
-    case Termination::kMaxIterations: return "iteration limit";
-    case Termination::kConverged: return "converged";
-    case Termination::kLineSearchFailed: return "line search found no decrease";
-    case Termination::kCancelled: return "cancelled";
-    case Termination::kNothingToDo: return "nothing to do";
+    case Termination::kStepTooSmall:
+      return "step too small";
+    case Termination::kStalled:
+      return "stalled";
+    case Termination::kMaxIterations:
+      return "iteration limit";
+    case Termination::kConverged:
+      return "converged";
+    case Termination::kLineSearchFailed:
+      return "line search found no decrease";
+    case Termination::kCancelled:
+      return "cancelled";
+    case Termination::kNothingToDo:
+      return "nothing to do";
   }
   return "?";
 }
 
 bool SolverOptions::validate(std::string* error) const {
   std::ostringstream why;
-  if (max_iterations < 0) why << "max_iterations must be >= 0, got " << max_iterations;
-  else if (!(min_step > 0 && min_step < 1)) why << "min_step must lie in (0, 1), got " << min_step;
-  else if (!(relative_decrease >= 0 && relative_decrease < 1)) why << "relative_decrease must lie in [0, 1), got " << relative_decrease;
-  else if (window < 1) why << "window must be >= 1, got " << window;
-  else if (lbfgs_memory < 1 || lbfgs_memory > 100) why << "lbfgs_memory must lie in [1, 100], got " << lbfgs_memory;
+  if (max_iterations < 0)
+    why << "max_iterations must be >= 0, got " << max_iterations;
+  else if (!(min_step > 0 && min_step < 1))
+    why << "min_step must lie in (0, 1), got " << min_step;
+  else if (!(relative_decrease >= 0 && relative_decrease < 1))
+    why << "relative_decrease must lie in [0, 1), got " << relative_decrease;
+  else if (window < 1)
+    why << "window must be >= 1, got " << window;
+  else if (lbfgs_memory < 1 || lbfgs_memory > 100)
+    why << "lbfgs_memory must lie in [1, 100], got " << lbfgs_memory;
   if (why.str().empty()) return true;
   if (error) *error = why.str();
   return false;

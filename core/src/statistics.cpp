@@ -39,8 +39,7 @@ Eigen::VectorXd edge_distance(const Mesh& mesh, const std::vector<std::array<Ind
   // Probes every `cell/2` along each edge; a point's nearest edge has a probe within
   // dist + cell/4, so growing the search ring by ring finds it.
   double longest = 0;
-  for (const auto& e : edges)
-    longest = std::max(longest, (mesh.vertices.row(e[0]) - mesh.vertices.row(e[1])).norm());
+  for (const auto& e : edges) longest = std::max(longest, (mesh.vertices.row(e[0]) - mesh.vertices.row(e[1])).norm());
   const Eigen::AlignedBox3d box = bounding_box(mesh);
   const double cell = std::max(longest, 1e-3 * box.diagonal().norm());
   Points probes;

@@ -93,7 +93,6 @@ Index TriangleGrid::nearest_face(const Eigen::Vector3d& p, double max_mm) const 
   return best;
 }
 
-
 void TriangleGrid::cull(const Frustum& fr, std::vector<Index>& out) const {
   Eigen::AlignedBox3d box(fr.apex);
   for (const Eigen::Vector3d& c : fr.far_corners) box.extend(c);
@@ -104,8 +103,8 @@ void TriangleGrid::cull(const Frustum& fr, std::vector<Index>& out) const {
   std::array<Eigen::Vector3d, 6> n;
   std::array<double, 6> bound;
   for (int k = 0; k < 4; ++k) n[k] = fr.side[k], bound[k] = -reach;
-  n[4] = fr.axis, bound[4] = -reach;                  // in front of the apex
-  n[5] = -fr.axis, bound[5] = -fr.far_mm - reach;     // before the far plane
+  n[4] = fr.axis, bound[4] = -reach;               // in front of the apex
+  n[5] = -fr.axis, bound[5] = -fr.far_mm - reach;  // before the far plane
   for (int z = c0[2]; z <= c1[2]; ++z)
     for (int y = c0[1]; y <= c1[1]; ++y) {
       const double cy = origin_[1] + cell_ * (y + 0.5) - fr.apex[1], cz = origin_[2] + cell_ * (z + 0.5) - fr.apex[2];
@@ -113,12 +112,16 @@ void TriangleGrid::cull(const Frustum& fr, std::vector<Index>& out) const {
       double lo = -std::numeric_limits<double>::infinity(), hi = -lo;
       for (int k = 0; k < 6 && lo <= hi; ++k) {
         const double rest = bound[k] - n[k][1] * cy - n[k][2] * cz;  // need n_x·x ≥ rest
-        if (n[k][0] > 1e-12) lo = std::max(lo, rest / n[k][0]);
-        else if (n[k][0] < -1e-12) hi = std::min(hi, rest / n[k][0]);
-        else if (rest > 0) hi = -std::numeric_limits<double>::infinity();
+        if (n[k][0] > 1e-12)
+          lo = std::max(lo, rest / n[k][0]);
+        else if (n[k][0] < -1e-12)
+          hi = std::min(hi, rest / n[k][0]);
+        else if (rest > 0)
+          hi = -std::numeric_limits<double>::infinity();
       }
       if (!(lo <= hi)) continue;
-      const double x_lo = (lo + fr.apex[0] - origin_[0]) / cell_ - 0.5, x_hi = (hi + fr.apex[0] - origin_[0]) / cell_ - 0.5;
+      const double x_lo = (lo + fr.apex[0] - origin_[0]) / cell_ - 0.5,
+                   x_hi = (hi + fr.apex[0] - origin_[0]) / cell_ - 0.5;
       const int xa = std::max(c0[0], static_cast<int>(std::ceil(std::max(x_lo, -1.0))));
       const int xb = std::min(c1[0], static_cast<int>(std::floor(std::min(x_hi, 1e9))));
       for (int x = xa; x <= xb; ++x) {
@@ -129,7 +132,6 @@ void TriangleGrid::cull(const Frustum& fr, std::vector<Index>& out) const {
     }
 }
 
-
 bool TriangleGrid::occluded(const Eigen::Vector3d& o, const Eigen::Vector3d& s, double tol_mm) const {
   const double len = (s - o).norm();
   if (!(len > tol_mm)) return false;
@@ -138,9 +140,8 @@ bool TriangleGrid::occluded(const Eigen::Vector3d& o, const Eigen::Vector3d& s, 
   return any_face_in(lo, hi, [&](Index f) { return blocks(f, o, d, len - tol_mm); });
 }
 
-
 bool TriangleGrid::occluded(const Eigen::Vector3d& o, const Eigen::Vector3d& s, double tol_mm, const Index* faces,
-              std::size_t count) const {
+                            std::size_t count) const {
   const double len = (s - o).norm();
   if (!(len > tol_mm)) return false;
   const Eigen::Vector3d d = (s - o) / len;
@@ -148,6 +149,5 @@ bool TriangleGrid::occluded(const Eigen::Vector3d& o, const Eigen::Vector3d& s, 
     if (blocks(faces[k], o, d, len - tol_mm)) return true;
   return false;
 }
-
 
 }  // namespace sprayplan

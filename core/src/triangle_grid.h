@@ -141,11 +141,11 @@ class TriangleGrid {
   const Mesh& mesh_;
   std::vector<Eigen::Vector3d> centre_;
   std::vector<double> radius_;
-  std::vector<Eigen::Vector3d> normal_;    // (v1 − v0) × (v2 − v0), not normalised
+  std::vector<Eigen::Vector3d> normal_;  // (v1 − v0) × (v2 − v0), not normalised
   std::vector<Eigen::Vector3d> unit_normal_;
   std::vector<double> min_altitude_;
   Triangles neighbours_;
-  std::vector<std::uint8_t> one_sided_;   // in a closed, consistently wound component
+  std::vector<std::uint8_t> one_sided_;  // in a closed, consistently wound component
   double max_radius_ = 0, cell_ = 1, half_diagonal_ = 0;
   Eigen::Vector3d origin_;
   std::array<int, 3> dims_{1, 1, 1};

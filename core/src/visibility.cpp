@@ -1,14 +1,14 @@
 #include "sprayplan/visibility.h"
 
-#include "sprayplan/segment_triangle.h"
-#include "sprayplan/stopwatch.h"
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numbers>
 #include <numeric>
 #include <sstream>
+
+#include "sprayplan/segment_triangle.h"
+#include "sprayplan/stopwatch.h"
 
 namespace sprayplan {
 

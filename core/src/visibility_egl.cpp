@@ -45,7 +45,6 @@ bool EglOptions::validate(std::string* error) const {
 
 namespace {
 
-
 /// The backend: the mesh and its triangle grid, shared read-only by one renderer (GL context)
 /// per thread of a test() call.
 class EglBackend final : public OcclusionBackend {

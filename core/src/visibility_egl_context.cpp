@@ -86,7 +86,8 @@ struct Opened {
 /// Tries the device platform; returns false with `why` when it cannot serve. Throws when the
 /// caller named a device that does not exist or will not initialise (no silent fallback then).
 bool open_device(const EglOptions& o, const char* client_ext, Opened& out, std::string* why) {
-  if (!has_extension(client_ext, "EGL_EXT_device_enumeration") || !has_extension(client_ext, "EGL_EXT_platform_device")) {
+  if (!has_extension(client_ext, "EGL_EXT_device_enumeration") ||
+      !has_extension(client_ext, "EGL_EXT_platform_device")) {
     *why = "EGL lacks EGL_EXT_device_enumeration/EGL_EXT_platform_device";
     return false;
   }
@@ -124,7 +125,8 @@ bool open_device(const EglOptions& o, const char* client_ext, Opened& out, std::
   EGLDisplay d = eglGetPlatformDisplay(EGL_PLATFORM_DEVICE_EXT, devices[static_cast<size_t>(index)], nullptr);
   std::string init_why;
   if (d == EGL_NO_DISPLAY || !acquire(d, &init_why)) {
-    *why = "EGL device " + std::to_string(index) + ": " + (d == EGL_NO_DISPLAY ? "no display (" + last_error() + ")" : init_why);
+    *why = "EGL device " + std::to_string(index) + ": " +
+           (d == EGL_NO_DISPLAY ? "no display (" + last_error() + ")" : init_why);
     if (o.device_index >= 0) throw environment_error(*why);
     return false;
   }
@@ -132,8 +134,10 @@ bool open_device(const EglOptions& o, const char* client_ext, Opened& out, std::
   std::string kind = is_software(index) ? "software" : "hardware";
   const char* dev_ext = query_string(devices[static_cast<size_t>(index)], EGL_EXTENSIONS);
   if (has_extension(dev_ext, "EGL_EXT_device_drm") && !is_software(index))
-    if (const char* file = query_string(devices[static_cast<size_t>(index)], EGL_DRM_DEVICE_FILE_EXT)) kind += " " + std::string(file);
-  out.description = egl_version(d) + ", device " + std::to_string(index) + " of " + std::to_string(count) + " (" + kind + ")";
+    if (const char* file = query_string(devices[static_cast<size_t>(index)], EGL_DRM_DEVICE_FILE_EXT))
+      kind += " " + std::string(file);
+  out.description =
+      egl_version(d) + ", device " + std::to_string(index) + " of " + std::to_string(count) + " (" + kind + ")";
   return true;
 }
 
@@ -178,21 +182,36 @@ Opened open_display(const EglOptions& o) {
 std::string last_error() {
   const EGLint e = eglGetError();
   switch (e) {
-    case EGL_SUCCESS: return "EGL_SUCCESS";
-    case EGL_NOT_INITIALIZED: return "EGL_NOT_INITIALIZED";
-    case EGL_BAD_ACCESS: return "EGL_BAD_ACCESS";
-    case EGL_BAD_ALLOC: return "EGL_BAD_ALLOC";
-    case EGL_BAD_ATTRIBUTE: return "EGL_BAD_ATTRIBUTE";
-    case EGL_BAD_CONFIG: return "EGL_BAD_CONFIG";
-    case EGL_BAD_CONTEXT: return "EGL_BAD_CONTEXT";
-    case EGL_BAD_CURRENT_SURFACE: return "EGL_BAD_CURRENT_SURFACE";
-    case EGL_BAD_DISPLAY: return "EGL_BAD_DISPLAY";
-    case EGL_BAD_MATCH: return "EGL_BAD_MATCH";
-    case EGL_BAD_NATIVE_PIXMAP: return "EGL_BAD_NATIVE_PIXMAP";
-    case EGL_BAD_NATIVE_WINDOW: return "EGL_BAD_NATIVE_WINDOW";
-    case EGL_BAD_PARAMETER: return "EGL_BAD_PARAMETER";
-    case EGL_BAD_SURFACE: return "EGL_BAD_SURFACE";
-    case EGL_CONTEXT_LOST: return "EGL_CONTEXT_LOST";
+    case EGL_SUCCESS:
+      return "EGL_SUCCESS";
+    case EGL_NOT_INITIALIZED:
+      return "EGL_NOT_INITIALIZED";
+    case EGL_BAD_ACCESS:
+      return "EGL_BAD_ACCESS";
+    case EGL_BAD_ALLOC:
+      return "EGL_BAD_ALLOC";
+    case EGL_BAD_ATTRIBUTE:
+      return "EGL_BAD_ATTRIBUTE";
+    case EGL_BAD_CONFIG:
+      return "EGL_BAD_CONFIG";
+    case EGL_BAD_CONTEXT:
+      return "EGL_BAD_CONTEXT";
+    case EGL_BAD_CURRENT_SURFACE:
+      return "EGL_BAD_CURRENT_SURFACE";
+    case EGL_BAD_DISPLAY:
+      return "EGL_BAD_DISPLAY";
+    case EGL_BAD_MATCH:
+      return "EGL_BAD_MATCH";
+    case EGL_BAD_NATIVE_PIXMAP:
+      return "EGL_BAD_NATIVE_PIXMAP";
+    case EGL_BAD_NATIVE_WINDOW:
+      return "EGL_BAD_NATIVE_WINDOW";
+    case EGL_BAD_PARAMETER:
+      return "EGL_BAD_PARAMETER";
+    case EGL_BAD_SURFACE:
+      return "EGL_BAD_SURFACE";
+    case EGL_CONTEXT_LOST:
+      return "EGL_CONTEXT_LOST";
     default: {
       char buf[32];
       std::snprintf(buf, sizeof buf, "EGL error 0x%04x", static_cast<unsigned>(e));
@@ -217,29 +236,33 @@ Context::Context(const EglOptions& options) : display_(options) {
   // eglBindAPI is per thread: set it for the creation and put the caller's choice back.
   const EGLenum prev_api = eglQueryAPI();
   if (!eglBindAPI(EGL_OPENGL_API))
-    throw environment_error("no EGL context: " + display_.description() + " does not offer desktop OpenGL (" + last_error() + ")");
+    throw environment_error("no EGL context: " + display_.description() + " does not offer desktop OpenGL (" +
+                            last_error() + ")");
   EGLConfig config = EGL_NO_CONFIG_KHR;
   if (!has_extension(ext, "EGL_KHR_no_config_context") && !has_extension(ext, "EGL_MESA_configless_context")) {
     const EGLint want[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_NONE};
     EGLint n = 0;
     if (!eglChooseConfig(d, want, &config, 1, &n) || n < 1) {
       eglBindAPI(prev_api);
-      throw environment_error("no EGL context: " + display_.description() + " has no OpenGL config (" + last_error() + ")");
+      throw environment_error("no EGL context: " + display_.description() + " has no OpenGL config (" + last_error() +
+                              ")");
     }
   }
   // The backend needs shader storage buffers and early fragment tests: core 4.3 or newer.
   static constexpr int kVersions[][2] = {{4, 6}, {4, 5}, {4, 4}, {4, 3}};
   std::string why;
   for (const auto& v : kVersions) {
-    const EGLint attribs[] = {EGL_CONTEXT_MAJOR_VERSION, v[0], EGL_CONTEXT_MINOR_VERSION, v[1],
-                              EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+    const EGLint attribs[] = {
+        EGL_CONTEXT_MAJOR_VERSION,           v[0],    EGL_CONTEXT_MINOR_VERSION, v[1], EGL_CONTEXT_OPENGL_PROFILE_MASK,
+        EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
     context_ = eglCreateContext(d, config, EGL_NO_CONTEXT, attribs);
     if (context_ != EGL_NO_CONTEXT) break;
     why = last_error();
   }
   eglBindAPI(prev_api);
   if (context_ == EGL_NO_CONTEXT)
-    throw environment_error("no EGL context: " + display_.description() + " gives no OpenGL 4.3 core context (" + why + ")");
+    throw environment_error("no EGL context: " + display_.description() + " gives no OpenGL 4.3 core context (" + why +
+                            ")");
   try {
     Current current(*this);
     GLint major = 0, minor = 0;

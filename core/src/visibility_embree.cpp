@@ -41,7 +41,9 @@ class EmbreeBackend final : public OcclusionBackend {
  public:
   explicit EmbreeBackend(const Mesh& mesh) : mesh_(mesh) {
     device_ = rtcNewDevice(nullptr);
-    if (!device_) throw environment_error("Embree could not create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
+    if (!device_)
+      throw environment_error("Embree could not create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) +
+                              ")");
     scene_ = rtcNewScene(device_);
     attach_triangles(device_, scene_, mesh_);
     RTCGeometry geom = rtcGetGeometry(scene_, 0);

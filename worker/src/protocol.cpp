@@ -27,15 +27,16 @@ bool ids_ok(const std::vector<Index>& ids, Index bound) {
 std::size_t payload_bytes(const JobDescription& m) {
   const SolveSettings& s = m.settings;
   return m.job_id.size() + 8 * static_cast<std::size_t>(m.workpiece.vertices.size()) +
-         4 * static_cast<std::size_t>(m.workpiece.faces.size()) + 8 * (s.profile_h_per_sr.size() + s.efficiency_zeta.size()) +
-         128;
+         4 * static_cast<std::size_t>(m.workpiece.faces.size()) +
+         8 * (s.profile_h_per_sr.size() + s.efficiency_zeta.size()) + 128;
 }
 
 std::size_t payload_bytes(const PatchTask& m) {
-  std::size_t b = m.job_id.size() + 4 * m.sample_ids.size() +
-                  8 * static_cast<std::size_t>(m.sample_position.size() + m.sample_normal.size() + m.target_mm.size() +
-                                               m.background_mm.size() + m.start_distance_mm.size() + m.start_time_s.size()) +
-                  m.interior.size() + 32;
+  std::size_t b =
+      m.job_id.size() + 4 * m.sample_ids.size() +
+      8 * static_cast<std::size_t>(m.sample_position.size() + m.sample_normal.size() + m.target_mm.size() +
+                                   m.background_mm.size() + m.start_distance_mm.size() + m.start_time_s.size()) +
+      m.interior.size() + 32;
   for (const PatchTask::Level& l : m.levels)
     b += 4 * l.gun_ids.size() + 8 * static_cast<std::size_t>(l.base.size() + l.direction.size()) + l.on_strip.size() +
          8 * static_cast<std::size_t>(l.distance_lo_mm.size() + l.distance_hi_mm.size()) + 16;
@@ -44,13 +45,14 @@ std::size_t payload_bytes(const PatchTask& m) {
 
 std::size_t payload_bytes(const PatchResult& m) {
   return m.job_id.size() + m.worker_id.size() + m.error.size() + 4 * (m.gun_ids.size() + m.sample_ids.size()) +
-         8 * static_cast<std::size_t>(m.distance_mm.size() + m.time_s.size() + m.weight.size()) + 4 * m.iterations.size() +
-         64;
+         8 * static_cast<std::size_t>(m.distance_mm.size() + m.time_s.size() + m.weight.size()) +
+         4 * m.iterations.size() + 64;
 }
 
 bool validate(const JobDescription& m, std::string* why) {
   if (m.protocol_version != kProtocolVersion)
-    return fail(why, "job: protocol version " + std::to_string(m.protocol_version) + ", expected " + std::to_string(kProtocolVersion));
+    return fail(why, "job: protocol version " + std::to_string(m.protocol_version) + ", expected " +
+                         std::to_string(kProtocolVersion));
   if (m.job_id.empty()) return fail(why, "job: empty job id");
   const Mesh& w = m.workpiece;
   if (w.num_faces() == 0 || w.num_vertices() == 0) return fail(why, "job " + m.job_id + ": empty workpiece");
@@ -60,7 +62,8 @@ bool validate(const JobDescription& m, std::string* why) {
   const SolveSettings& s = m.settings;
   if (!(s.distance_min_mm > 0 && s.distance_max_mm >= s.distance_min_mm && std::isfinite(s.distance_max_mm)))
     return fail(why, "job " + m.job_id + ": bad distance range");
-  if (!(s.opening_angle_deg > 0 && s.opening_angle_deg < 89) || !(s.flow_rate_mm3_per_s > 0) || !std::isfinite(s.flow_rate_mm3_per_s))
+  if (!(s.opening_angle_deg > 0 && s.opening_angle_deg < 89) || !(s.flow_rate_mm3_per_s > 0) ||
+      !std::isfinite(s.flow_rate_mm3_per_s))
     return fail(why, "job " + m.job_id + ": bad opening angle or flow rate");
   if (s.profile_h_per_sr.size() < 256 || s.efficiency_zeta.size() != 91)
     return fail(why, "job " + m.job_id + ": deposition tables of the wrong size");
@@ -68,13 +71,16 @@ bool validate(const JobDescription& m, std::string* why) {
     if (!(v >= 0) || !std::isfinite(v)) return fail(why, "job " + m.job_id + ": bad profile value");
   for (double v : s.efficiency_zeta)
     if (!(v >= 0 && v <= 1)) return fail(why, "job " + m.job_id + ": bad efficiency value");
-  if (!(s.cd >= 0 && s.ct >= 0 && std::isfinite(s.cd) && std::isfinite(s.ct))) return fail(why, "job " + m.job_id + ": bad cd/ct");
+  if (!(s.cd >= 0 && s.ct >= 0 && std::isfinite(s.cd) && std::isfinite(s.ct)))
+    return fail(why, "job " + m.job_id + ": bad cd/ct");
   if (!(s.neighbour_angle_deg > 0 && s.neighbour_angle_deg <= 180))
     return fail(why, "job " + m.job_id + ": bad neighbour angle");
   if (!(s.reach_min_fraction >= 0 && s.reach_min_fraction < 1))
     return fail(why, "job " + m.job_id + ": bad reach fraction");
-  if (s.solver != "lbfgsb" && s.solver != "descent") return fail(why, "job " + m.job_id + ": unknown solver '" + s.solver + "'");
-  if (s.visibility != "embree" && s.visibility != "egl") return fail(why, "job " + m.job_id + ": unknown visibility '" + s.visibility + "'");
+  if (s.solver != "lbfgsb" && s.solver != "descent")
+    return fail(why, "job " + m.job_id + ": unknown solver '" + s.solver + "'");
+  if (s.visibility != "embree" && s.visibility != "egl")
+    return fail(why, "job " + m.job_id + ": unknown visibility '" + s.visibility + "'");
   if (s.max_iterations < 0 || s.wls_rounds < 0 || s.wls_max_iterations < 0 || s.correction_iterations < 0 ||
       !(s.relative_decrease >= 0 && s.relative_decrease < 1))
     return fail(why, "job " + m.job_id + ": bad iteration settings");
@@ -84,7 +90,8 @@ bool validate(const JobDescription& m, std::string* why) {
 
 bool validate(const PatchTask& m, std::string* why, Index sample_count) {
   const std::string at = "task " + m.job_id + "/" + std::to_string(m.patch_id);
-  if (m.protocol_version != kProtocolVersion) return fail(why, at + ": protocol version " + std::to_string(m.protocol_version));
+  if (m.protocol_version != kProtocolVersion)
+    return fail(why, at + ": protocol version " + std::to_string(m.protocol_version));
   if (m.job_id.empty() || m.patch_id < 0) return fail(why, at + ": empty job id or negative patch id");
   const Index ns = static_cast<Index>(m.sample_ids.size());
   if (m.sample_position.rows() != ns || m.sample_normal.rows() != ns || m.target_mm.size() != ns ||
@@ -92,7 +99,8 @@ bool validate(const PatchTask& m, std::string* why, Index sample_count) {
     return fail(why, at + ": sample arrays of different lengths");
   if (m.owned_samples < 0 || m.owned_samples > ns) return fail(why, at + ": owned sample count out of range");
   if (!ids_ok(m.sample_ids, sample_count)) return fail(why, at + ": a sample id is out of range");
-  if (!all_finite(m.sample_position) || !all_finite(m.sample_normal) || !all_finite(m.target_mm) || !all_finite(m.background_mm))
+  if (!all_finite(m.sample_position) || !all_finite(m.sample_normal) || !all_finite(m.target_mm) ||
+      !all_finite(m.background_mm))
     return fail(why, at + ": non-finite sample data");
   if (ns > 0 && (m.target_mm.minCoeff() <= 0 || m.background_mm.minCoeff() < 0))
     return fail(why, at + ": targets must be > 0 and backgrounds >= 0");
@@ -106,7 +114,8 @@ bool validate(const PatchTask& m, std::string* why, Index sample_count) {
     if (!ids_ok(g.gun_ids, 0) || !all_finite(g.base) || !all_finite(g.direction) || !(g.spacing_mm > 0))
       return fail(why, at + ": bad gun data on level " + std::to_string(l));
     for (Index j = 0; j < n; ++j)
-      if (std::abs(g.direction.row(j).norm() - 1) > 1e-6) return fail(why, at + ": a gun direction is not a unit vector");
+      if (std::abs(g.direction.row(j).norm() - 1) > 1e-6)
+        return fail(why, at + ": a gun direction is not a unit vector");
     if (g.distance_lo_mm.size() != n || g.distance_hi_mm.size() != n)
       return fail(why, at + ": distance intervals of level " + std::to_string(l) + " do not match its guns");
     for (Index j = 0; j < n; ++j)
@@ -115,24 +124,31 @@ bool validate(const PatchTask& m, std::string* why, Index sample_count) {
         return fail(why, at + ": an empty or non-finite distance interval on level " + std::to_string(l));
   }
   const Index n0 = static_cast<Index>(m.levels[0].gun_ids.size());
-  if (m.start_distance_mm.size() != m.start_time_s.size() || (m.start_distance_mm.size() != 0 && m.start_distance_mm.size() != n0))
+  if (m.start_distance_mm.size() != m.start_time_s.size() ||
+      (m.start_distance_mm.size() != 0 && m.start_distance_mm.size() != n0))
     return fail(why, at + ": the start values do not match the first level's guns");
-  if (!all_finite(m.start_distance_mm) || !all_finite(m.start_time_s) || !(m.start_scale > 0) || !std::isfinite(m.start_scale) ||
-      (m.start_time_s.size() && m.start_time_s.minCoeff() < 0))
+  if (!all_finite(m.start_distance_mm) || !all_finite(m.start_time_s) || !(m.start_scale > 0) ||
+      !std::isfinite(m.start_scale) || (m.start_time_s.size() && m.start_time_s.minCoeff() < 0))
     return fail(why, at + ": bad start values");
   return true;
 }
 
 bool validate(const PatchResult& m, std::string* why, Index gun_count, Index sample_count) {
   const std::string at = "result " + m.job_id + "/" + std::to_string(m.patch_id);
-  if (m.protocol_version != kProtocolVersion) return fail(why, at + ": protocol version " + std::to_string(m.protocol_version));
-  if (m.job_id.empty() || m.patch_id < 0 || m.worker_id.empty()) return fail(why, at + ": missing job, patch or worker id");
+  if (m.protocol_version != kProtocolVersion)
+    return fail(why, at + ": protocol version " + std::to_string(m.protocol_version));
+  if (m.job_id.empty() || m.patch_id < 0 || m.worker_id.empty())
+    return fail(why, at + ": missing job, patch or worker id");
   if (!m.ok) return true;  // a failure report carries no arrays
-  if (static_cast<size_t>(m.distance_mm.size()) != m.gun_ids.size() || static_cast<size_t>(m.time_s.size()) != m.gun_ids.size())
+  if (static_cast<size_t>(m.distance_mm.size()) != m.gun_ids.size() ||
+      static_cast<size_t>(m.time_s.size()) != m.gun_ids.size())
     return fail(why, at + ": gun arrays of different lengths");
-  if (static_cast<size_t>(m.weight.size()) != m.sample_ids.size()) return fail(why, at + ": sample arrays of different lengths");
-  if (!ids_ok(m.gun_ids, gun_count) || !ids_ok(m.sample_ids, sample_count)) return fail(why, at + ": an id is out of range");
-  if (!all_finite(m.distance_mm) || !all_finite(m.time_s) || !all_finite(m.weight)) return fail(why, at + ": non-finite values");
+  if (static_cast<size_t>(m.weight.size()) != m.sample_ids.size())
+    return fail(why, at + ": sample arrays of different lengths");
+  if (!ids_ok(m.gun_ids, gun_count) || !ids_ok(m.sample_ids, sample_count))
+    return fail(why, at + ": an id is out of range");
+  if (!all_finite(m.distance_mm) || !all_finite(m.time_s) || !all_finite(m.weight))
+    return fail(why, at + ": non-finite values");
   if ((m.time_s.size() && m.time_s.minCoeff() < 0) || (m.distance_mm.size() && m.distance_mm.minCoeff() < 0) ||
       (m.weight.size() && m.weight.minCoeff() < 0))
     return fail(why, at + ": negative times, distances or weights");

@@ -1,5 +1,4 @@
 #include "sprayplan/dist/worker.h"
-#include "sprayplan/stopwatch.h"
 
 #include <omp.h>
 #include <unistd.h>
@@ -12,6 +11,7 @@
 #include "sprayplan/error.h"
 #include "sprayplan/hierarchy.h"
 #include "sprayplan/planner.h"
+#include "sprayplan/stopwatch.h"
 
 namespace sprayplan::dist {
 
@@ -26,10 +26,14 @@ std::string host_name() {
 
 bool WorkerOptions::validate(std::string* error) const {
   std::string why;
-  if (worker_id.empty()) why = "worker_id must not be empty";
-  else if (threads < 0) why = "threads must be >= 0, got " + std::to_string(threads);
-  else if (!(idle_exit_s >= 0)) why = "idle_exit_s must be >= 0";
-  else if (!(status_period_s > 0 && status_period_s <= 10)) why = "status_period_s must lie in (0, 10]";
+  if (worker_id.empty())
+    why = "worker_id must not be empty";
+  else if (threads < 0)
+    why = "threads must be >= 0, got " + std::to_string(threads);
+  else if (!(idle_exit_s >= 0))
+    why = "idle_exit_s must be >= 0";
+  else if (!(status_period_s > 0 && status_period_s <= 10))
+    why = "status_period_s must lie in (0, 10]";
   if (why.empty()) return true;
   if (error) *error = why;
   return false;
@@ -116,7 +120,8 @@ PatchResult solve_patch(const JobContext& ctx, const PatchTask& task, const std:
   return r;
 }
 
-Worker::Worker(WorkerTransport& transport, WorkerOptions options) : transport_(transport), options_(std::move(options)) {}
+Worker::Worker(WorkerTransport& transport, WorkerOptions options)
+    : transport_(transport), options_(std::move(options)) {}
 
 WorkerSummary Worker::run() {
   WorkerSummary summary;

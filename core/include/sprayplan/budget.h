@@ -49,17 +49,17 @@ inline constexpr double kMinimumSamples = 20;
 
 struct BudgetEstimate {
   double area_mm2 = 0, boundary_mm = 0, strip_area_mm2 = 0;
-  double largest_extent_mm = 0;   // of the bounding box
+  double largest_extent_mm = 0;    // of the bounding box
   double footprint_radius_mm = 0;  // R (SPEC §5)
   double samples = 0, dense_samples = 0, vertices = 0, triangles = 0;
-  double judge_samples = 0;  // the weighted rounds' judge set (planner.h wls_judge_factor)
+  double judge_samples = 0;                     // the weighted rounds' judge set (planner.h wls_judge_factor)
   double guns_finest = 0, guns_all_levels = 0;  // strip included
   /// Guns of the finest level within r = d_max · tan γ of a point (capped at all of them).
   double guns_per_footprint = 0;
-  double pairs_solve = 0;  // the finest level's pairs: the largest solve (the judge set's included)
-  double pairs_final = 0;  // the largest of the final evaluations (samples, dense set, vertices)
-  double pairs_total = 0;  // over all levels and the final evaluations: the work, not the memory
-  double bytes = 0;        // the peak, see above
+  double pairs_solve = 0;             // the finest level's pairs: the largest solve (the judge set's included)
+  double pairs_final = 0;             // the largest of the final evaluations (samples, dense set, vertices)
+  double pairs_total = 0;             // over all levels and the final evaluations: the work, not the memory
+  double bytes = 0;                   // the peak, see above
   std::vector<std::string> warnings;  // one line each
 };
 

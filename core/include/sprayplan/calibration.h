@@ -45,9 +45,9 @@ struct PanelMeasurements {
 PanelMeasurements read_panel_csv(const std::string& path, PanelKind kind);
 
 struct CalibrationOptions {
-  double distance_mm = 0;        // h, gun to panel along the axis (required)
-  double speed_mm_per_s = 0;     // v, stripe traverse speed (required for a stripe)
-  double time_s = 0;             // t, spot spray time (required for a spot)
+  double distance_mm = 0;     // h, gun to panel along the axis (required)
+  double speed_mm_per_s = 0;  // v, stripe traverse speed (required for a stripe)
+  double time_s = 0;          // t, spot spray time (required for a spot)
   /// γ in degrees; 0: fitted over [angle_min_deg, angle_max_deg].
   double opening_angle_deg = 0;
   double angle_min_deg = 3;
@@ -75,12 +75,12 @@ struct CalibrationResult {
   std::vector<double> theta_deg, h_per_sr;  // the table, evenly spaced over [0, γ]
   Index negative_entries_clamped = 0;       // table entries below zero set to zero
   double centre_across_mm = 0, centre_along_mm = 0;
-  double smoothing = 0;                     // the GCV-chosen Tikhonov weight (relative)
-  double effective_parameters = 0;          // trace of the hat matrix
-  Eigen::VectorXd predicted_mm;             // the fitted model at each reading
+  double smoothing = 0;             // the GCV-chosen Tikhonov weight (relative)
+  double effective_parameters = 0;  // trace of the hat matrix
+  Eigen::VectorXd predicted_mm;     // the fitted model at each reading
   double residual_rms_mm = 0, residual_max_mm = 0;
-  double peak_mm = 0;                       // the fitted model's largest thickness (the % base)
-  double noise_estimate_mm = 0;             // σ from the residuals and the effective parameters
+  double peak_mm = 0;            // the fitted model's largest thickness (the % base)
+  double noise_estimate_mm = 0;  // σ from the residuals and the effective parameters
 };
 
 /// Fits H, γ and Q (see the top of this file). `efficiency` supplies ζ(θ_imp) (its profile and

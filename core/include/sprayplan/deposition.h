@@ -17,9 +17,9 @@
 namespace sprayplan {
 
 struct DepositionOptions {
-  double opening_angle_deg = 18.33;   // γ, the cone's half-angle (paper §6)
-  double flow_rate_mm3_per_s = 56;    // Q (paper §6)
-  int profile_samples = 512;          // K, table entries of H over [0, γ]
+  double opening_angle_deg = 18.33;  // γ, the cone's half-angle (paper §6)
+  double flow_rate_mm3_per_s = 56;   // Q (paper §6)
+  int profile_samples = 512;         // K, table entries of H over [0, γ]
   /// Optional CSV files, two columns each: `theta_deg,h` (any positive scale; renormalised) and
   /// `impact_deg,zeta` (ζ in [0, 1]). Resampled onto the model's grids by linear interpolation;
   /// H is zero beyond the file's last angle, ζ is held at its end values.
@@ -87,8 +87,8 @@ class DepositionModel {
   double evaluate(const double* s, const double* m, const double* g, const double* a, double* df_dd) const {
     const double rx = s[0] - g[0], ry = s[1] - g[1], rz = s[2] - g[2];
     return influence_from_products<false>(rx * rx + ry * ry + rz * rz, rx * a[0] + ry * a[1] + rz * a[2],
-                                          rx * m[0] + ry * m[1] + rz * m[2],
-                                          -(a[0] * m[0] + a[1] * m[1] + a[2] * m[2]), df_dd);
+                                          rx * m[0] + ry * m[1] + rz * m[2], -(a[0] * m[0] + a[1] * m[1] + a[2] * m[2]),
+                                          df_dd);
   }
 
  public:
@@ -100,7 +100,7 @@ class DepositionModel {
   double influence_from_products(double rho2, double ra, double rm, double nm, double* df_dd) const {
     if (df_dd) *df_dd = 0;
     if (!(rho2 > 0) || ra <= 0 || ra * ra < cos2_gamma_ * rho2) return 0;  // outside the cone
-    if (!(rm < 0)) return 0;                                                 // the back of the surface
+    if (!(rm < 0)) return 0;                                               // the back of the surface
     const double inv_rho = 1.0 / std::sqrt(rho2);
     const double cos_t = std::min(1.0, ra * inv_rho);
     const double cos_imp = std::min(1.0, -rm * inv_rho);
@@ -131,10 +131,12 @@ class DepositionModel {
   /// std::acos was a third of a solve. (An accurate Chebyshev form cost as much as std::acos.)
   static double acos01(double x) {
     x = std::clamp(x, 0.0, 1.0);
-    const double p = 1.5707963050 +
-                     x * (-0.2145988016 +
-                          x * (0.0889789874 +
-                               x * (-0.0501743046 + x * (0.0308918810 + x * (-0.0170881256 + x * (0.0066700901 + x * -0.0012624911))))));
+    const double p =
+        1.5707963050 +
+        x * (-0.2145988016 +
+             x * (0.0889789874 +
+                  x * (-0.0501743046 +
+                       x * (0.0308918810 + x * (-0.0170881256 + x * (0.0066700901 + x * -0.0012624911))))));
     return std::sqrt(1 - x) * p;
   }
 

@@ -53,8 +53,8 @@ GunSurface build_gun_surface(const Mesh& mesh, const MeshTopology& topology, dou
 
 struct GunLevel {
   double spacing_mm = 0;
-  Points base;                      // #N × 3 base points b_j, mm
-  Points direction;                 // #N × 3 unit n_j, surface -> gun
+  Points base;                         // #N × 3 base points b_j, mm
+  Points direction;                    // #N × 3 unit n_j, surface -> gun
   std::vector<std::uint8_t> on_strip;  // #N, 1 where b_j lies on the virtual strip
   std::vector<Index> workpiece_face;   // #N, the workpiece face b_j lies on or continues
   /// Each gun's admissible distance interval (SPEC §2); empty: [d_min, d_max] for all.
@@ -70,8 +70,8 @@ struct GunLayoutOptions {
   double finest_spacing_mm = 4.7;  // SPEC §1 default (the paper's B-pillar density)
   int levels = 3;                  // hierarchy levels; each coarser one has spacing × √2
   std::uint64_t seed = 1;
-  TurkOptions turk;                // spacing and seed are set per level
-  bool finest_only = false;        // leave the coarser levels empty (no hierarchy to solve)
+  TurkOptions turk;          // spacing and seed are set per level
+  bool finest_only = false;  // leave the coarser levels empty (no hierarchy to solve)
 
   bool validate(std::string* error) const;
   /// Spacing of level l, l = 0 the coarsest, levels − 1 the finest.

@@ -30,11 +30,11 @@ struct HierarchyOptions {
   double distance_max_mm = 65;
   ObjectiveOptions objective;
   SolverOptions solver;
-  int wls_rounds = 5;             // weighted rounds after the plain solve, at most
-  int wls_max_iterations = 50;    // per weighted round
-  double wls_weight_min = 0.1;    // clamp, × the mean weight
+  int wls_rounds = 5;           // weighted rounds after the plain solve, at most
+  int wls_max_iterations = 50;  // per weighted round
+  double wls_weight_min = 0.1;  // clamp, × the mean weight
   double wls_weight_max = 10;
-  int correction_iterations = 20; // per-gun time correction after a transfer
+  int correction_iterations = 20;  // per-gun time correction after a transfer
   /// A sample counts (weighs in Z, the WLS rounds and their maximum) when some gun can coat it
   /// at this fraction of nominal_influence at mid distance (reach.h); 0: any pair.
   double reach_min_fraction = 0;
@@ -46,7 +46,7 @@ struct ProgressEvent {
   std::string phase;  // "level", "correction", "wls"
   int level = 0;      // 0 = coarsest
   int levels = 0;
-  int round = 0;      // WLS round (0 = plain least squares)
+  int round = 0;  // WLS round (0 = plain least squares)
   int iteration = 0;
   double objective = 0;
   double max_abs_rel_error = 0;  // over all samples, at the current iterate
@@ -61,12 +61,12 @@ struct LevelReport {
   double spacing_mm = 0;
   Index guns = 0;
   std::int64_t pairs = 0;
-  Index unreached_samples = 0;    // samples no gun of this level reaches: they do not count in Z
+  Index unreached_samples = 0;  // samples no gun of this level reaches: they do not count in Z
   VisibilitySummary visibility;
-  double transfer_scale = 1;      // N_coarse/N_fine (1 on the coarsest level)
-  double global_correction = 1;   // c*/c: the closed-form correction of the transferred times
-  double initial_time_s = 0;      // t* on the coarsest level
-  SolverSummary correction;       // per-gun correction (finer levels)
+  double transfer_scale = 1;     // N_coarse/N_fine (1 on the coarsest level)
+  double global_correction = 1;  // c*/c: the closed-form correction of the transferred times
+  double initial_time_s = 0;     // t* on the coarsest level
+  SolverSummary correction;      // per-gun correction (finer levels)
   SolverSummary solve;
   double seconds = 0;
 };
@@ -84,7 +84,7 @@ struct HierarchyResult {
   std::vector<LevelReport> levels;
   std::vector<WlsRound> wls;  // round 0 is the plain solve of the finest level
   int kept_round = 0;
-  Eigen::VectorXd weights;    // of the kept round
+  Eigen::VectorXd weights;  // of the kept round
   std::int64_t pair_evaluations = 0;
 };
 
@@ -135,7 +135,7 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
 struct WlsOutcome {
   std::vector<WlsRound> rounds;  // rounds[0] is `first`, the solve before any reweighting
   int kept_round = 0;
-  Eigen::VectorXd weights;       // of the kept round (the objective is left holding them)
+  Eigen::VectorXd weights;  // of the kept round (the objective is left holding them)
 };
 
 /// The weighted least squares rounds of SPEC §4 from the solution (d, t) that `first` reached

@@ -26,15 +26,15 @@ struct MeshLoadOptions {
 };
 
 struct MeshLoadReport {
-  std::string format;  // "stl", "obj", "ply", "off", "gltf", "glb", or another extension assimp read
-  Index input_vertices = 0;   // as read: for assimp formats after its de-indexing (STL: 3 a triangle)
-  Index input_triangles = 0;  // as read, polygons counted as their fan triangles
+  std::string format;              // "stl", "obj", "ply", "off", "gltf", "glb", or another extension assimp read
+  Index input_vertices = 0;        // as read: for assimp formats after its de-indexing (STL: 3 a triangle)
+  Index input_triangles = 0;       // as read, polygons counted as their fan triangles
   Index welded_vertices = 0;       // vertices merged into others by welding identical positions
   Index dropped_degenerate = 0;    // triangles with a repeated index (after welding) or zero area
   Index dropped_unreferenced = 0;  // welded vertices no kept triangle uses
   Index non_manifold_edges = 0, boundary_edges = 0, boundary_loops = 0, inconsistently_oriented_edges = 0;
-  Eigen::AlignedBox3d bounds_mm;  // of the mesh as returned (after unit_scale)
-  bool has_target = false;        // the file gave a per-vertex `target_mm`
+  Eigen::AlignedBox3d bounds_mm;      // of the mesh as returned (after unit_scale)
+  bool has_target = false;            // the file gave a per-vertex `target_mm`
   std::vector<std::string> warnings;  // one line each: units look wrong, non-manifold edges, ...
 };
 
@@ -63,7 +63,7 @@ struct PlyVertexProperty {
 using VertexColors = Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
 struct PlyWriteOptions {
-  bool binary = true;                     // binary_little_endian; false: ascii
+  bool binary = true;                    // binary_little_endian; false: ascii
   const VertexColors* colors = nullptr;  // optional red/green/blue per vertex
 };
 

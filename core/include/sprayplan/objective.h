@@ -132,8 +132,8 @@ class Objective {
   Eigen::VectorXd effective_;   // weight_ ⊙ importance_: what every sum over samples uses
   PairSet pairs_;
   Neighbourhood nb_;
-  std::vector<double> c_d0_;      // Σ_k w_jk (b_k − b_j)·n_j
-  std::vector<double> w_dnormal_; // w_jk (n_k·n_j)
+  std::vector<double> c_d0_;       // Σ_k w_jk (b_k − b_j)·n_j
+  std::vector<double> w_dnormal_;  // w_jk (n_k·n_j)
   double s_mean_ = 1, d_mean_ = 1, t_mean_ = 1, cd_ = 0, ct_ = 0;
 
   // The pair kernel. The pairs are held by sample, the samples in Morton order of their
@@ -158,12 +158,12 @@ class Objective {
     std::vector<Real> h, g;  // tables: (value, slope per segment) per segment
   };
   std::vector<Block> blocks_;
-  std::vector<Index> sample_order_;          // internal → original sample
-  std::vector<std::int64_t> sample_pairs_;   // #M + 1: sample_order_[s]'s pairs in internal order
-  std::vector<std::int32_t> local_gun_;      // per pair: its gun in its block's list
-  std::vector<Index> block_gun_;             // per block slot: the global gun
+  std::vector<Index> sample_order_;             // internal → original sample
+  std::vector<std::int64_t> sample_pairs_;      // #M + 1: sample_order_[s]'s pairs in internal order
+  std::vector<std::int32_t> local_gun_;         // per pair: its gun in its block's list
+  std::vector<Index> block_gun_;                // per block slot: the global gun
   std::vector<std::int64_t> gun_slot_offsets_;  // #N + 1, into gun_slot_
-  std::vector<std::int64_t> gun_slot_;       // a gun's block slots, in block order
+  std::vector<std::int64_t> gun_slot_;          // a gun's block slots, in block order
   PairSoa<float> soa_f_;
   PairSoa<double> soa_d_;
   bool single_ = true;
@@ -171,7 +171,7 @@ class Objective {
   double tan_gamma_ = 0, h_scale_ = 0, g_scale_ = 0;  // segments per unit of tan θ and of c
   mutable std::vector<double> slot_t_, slot_d_;       // per block slot
   mutable std::vector<std::int32_t> slot_n_;
-  mutable std::vector<double> gun_t_, gun_d_;         // per gun, after the reduction
+  mutable std::vector<double> gun_t_, gun_d_;  // per gun, after the reduction
   mutable Eigen::VectorXd last_a_;
   mutable std::int64_t pair_evaluations_ = 0;
 };

@@ -23,9 +23,9 @@ namespace sprayplan {
 struct OrientationReport {
   Index components = 0;
   Index closed_components = 0;
-  Index flipped_faces = 0;           // faces whose winding was reversed
-  Index turned_components = 0;       // closed components turned outward as a whole
-  Index non_orientable_edges = 0;    // edges where consistency could not be reached (Möbius-like)
+  Index flipped_faces = 0;         // faces whose winding was reversed
+  Index turned_components = 0;     // closed components turned outward as a whole
+  Index non_orientable_edges = 0;  // edges where consistency could not be reached (Möbius-like)
   /// Reversed faces as [begin, end) runs of face indices (the mesh's face order after loading).
   std::vector<std::pair<Index, Index>> flipped_face_runs;
 };

@@ -14,11 +14,11 @@ namespace sprayplan {
 
 /// What the run was: for report.json.
 struct RunInfo {
-  std::string command;        // "plan" or "evaluate"
-  std::string workpiece;      // the input path
-  std::string command_line;   // as typed
+  std::string command;       // "plan" or "evaluate"
+  std::string workpiece;     // the input path
+  std::string command_line;  // as typed
   MeshLoadReport load;
-  std::string guns_input;     // evaluate: the gun file
+  std::string guns_input;  // evaluate: the gun file
 };
 
 struct ReportHtmlOptions;

@@ -27,10 +27,10 @@
 namespace sprayplan {
 
 struct PlanOptions {
-  double target_mm = 1.0;            // used where the mesh has no per-vertex target_mm
-  double sample_spacing_mm = 4.2;    // SPEC §1 defaults: the paper's B-pillar densities
-  double gun_spacing_mm = 4.7;       // finest level
-  int levels = 3;                    // coarsest spacing 4.7·2 = 9.4 mm ≤ R
+  double target_mm = 1.0;          // used where the mesh has no per-vertex target_mm
+  double sample_spacing_mm = 4.2;  // SPEC §1 defaults: the paper's B-pillar densities
+  double gun_spacing_mm = 4.7;     // finest level
+  int levels = 3;                  // coarsest spacing 4.7·2 = 9.4 mm ≤ R
   double distance_min_mm = 32.5;
   double distance_max_mm = 65;
   /// Free radius around every gun position (SPEC §2, admissible guns), mm.
@@ -79,12 +79,12 @@ struct PlanOptions {
   /// paper's k nearest, whatever their direction.
   double neighbour_angle_deg = 40;
   SolverKind solver = SolverKind::kLbfgsb;
-  int max_iterations = -1;            // per solve; < 0: the solver's default (descent 500, lbfgsb 200)
+  int max_iterations = -1;  // per solve; < 0: the solver's default (descent 500, lbfgsb 200)
   /// Stop when Z fell by less than this, relative, over 10 iterations; < 0: the solver's
   /// default (descent 1e-7 as SPEC §4 says, L-BFGS-B 1e-5).
   double relative_decrease = -1;
   int wls_rounds = 5;
-  int wls_max_iterations = 50;       // per weighted round (warm-started)
+  int wls_max_iterations = 50;  // per weighted round (warm-started)
   /// The weighted rounds are judged on an independent point set of spacing
   /// sample_spacing_mm / wls_judge_factor: a round is kept while the interior maximum there
   /// improves. 0: judged at the samples, as the paper does (the solver then chases the samples'
@@ -104,8 +104,8 @@ struct PlanOptions {
   /// flip as well).
   bool flip = false;
   // Recorded in the report; applied when the mesh is loaded.
-  double unit_scale = 1.0;            // file units -> mm, --units included (finalise multiplies them)
-  std::string units = "mm";           // --units as given: mm, cm, m or in
+  double unit_scale = 1.0;   // file units -> mm, --units included (finalise multiplies them)
+  std::string units = "mm";  // --units as given: mm, cm, m or in
 
   bool validate(std::string* error) const;
   /// R = ((d_min + d_max)/2)·tan γ (SPEC §5).
@@ -165,34 +165,34 @@ struct PatchReport {
   Index owned_samples = 0, halo_samples = 0, owned_guns = 0, halo_guns = 0;
   double area_mm2 = 0;
   std::int64_t pairs = 0;
-  double solve_s = 0;          // on the worker
-  double round_trip_s = 0;     // from assignment to result, on the coordinator
+  double solve_s = 0;                            // on the worker
+  double round_trip_s = 0;                       // from assignment to result, on the coordinator
   std::size_t task_bytes = 0, result_bytes = 0;  // payload
-  double objective = 0;        // the patch's own final Z
-  ErrorStats owned;            // final errors over the patch's own samples
+  double objective = 0;                          // the patch's own final Z
+  ErrorStats owned;                              // final errors over the patch's own samples
 };
 
 /// How a distributed run went (empty for a local run).
 struct DistributionReport {
-  std::string transport;       // "in-process" or "fast-dds"
+  std::string transport;  // "in-process" or "fast-dds"
   std::string job_id;
-  std::string job_key;         // the id the job travelled under: job_id~content hash
+  std::string job_key;  // the id the job travelled under: job_id~content hash
   int patches = 0;
-  int overlap = 0;             // hops
+  int overlap = 0;  // hops
   int global_iterations = 0;
   int global_wls_rounds_limit = 0;
-  int patches_reused = 0;      // finished before this run (a journal's), not solved again
-  int workers = 0;             // that delivered results
+  int patches_reused = 0;  // finished before this run (a journal's), not solved again
+  int workers = 0;         // that delivered results
   double partition_imbalance = 1;
   Index partition_edge_cut = 0;
   int reassignments = 0;
   int duplicate_results = 0;
   std::int64_t rejected_messages = 0;
   double setup_s = 0, decomposition_s = 0, patches_s = 0, global_descent_s = 0;
-  double worker_wait_s = 0;    // from publishing the tasks to the first assignment (discovery)
-  std::size_t job_bytes = 0;   // the workpiece and settings, once
-  LevelReport coarse;          // the coarsest level, solved globally by the coordinator
-  SolverSummary global;        // the reconciling descent over all guns
+  double worker_wait_s = 0;          // from publishing the tasks to the first assignment (discovery)
+  std::size_t job_bytes = 0;         // the workpiece and settings, once
+  LevelReport coarse;                // the coarsest level, solved globally by the coordinator
+  SolverSummary global;              // the reconciling descent over all guns
   std::vector<WlsRound> global_wls;  // the weighted rounds after it (round 0 = the descent)
   int global_kept_round = 0;
   std::vector<PatchReport> patch;
@@ -212,23 +212,23 @@ struct PlanResult {
   EvaluatedPoints samples, dense;
   Eigen::VectorXd vertex_thickness_mm, vertex_target_mm, vertex_rel_error;
   CoatingMap coating_map;
-  GunState guns;                    // the finest level, final
+  GunState guns;  // the finest level, final
   std::vector<std::uint8_t> on_strip;
-  std::vector<Index> level_sizes;   // guns per level, coarsest first
+  std::vector<Index> level_sizes;  // guns per level, coarsest first
   /// Per level, coarsest first: the guns Turk placed, those dropped (no admissible distance)
   /// and those whose interval is shorter than [d_min, d_max].
   std::vector<AdmissibilitySummary> admissibility;
   OrientationReport orientation;
-  Index guns_on_mask = 0;           // removed from the finest level: their base was masked
-  Index mask_rim_samples = 0;       // masked samples on the mask's rim the objective saw besides `samples`
+  Index guns_on_mask = 0;                     // removed from the finest level: their base was masked
+  Index mask_rim_samples = 0;                 // masked samples on the mask's rim the objective saw besides `samples`
   std::vector<std::array<Index, 2>> creases;  // edges sharper than options.crease_angle_deg
   RecomputeSummary recompute;                 // the self-check of the sample thickness
   bool guns_input_given = false;              // evaluate: the guns came from a file
   HierarchyResult hierarchy;
   double strip_width_mm = 0, strip_area_mm2 = 0, surface_area_mm2 = 0;
   double total_spray_time_s = 0;
-  double deposited_volume_mm3 = 0;  // ∫ A dA over the workpiece (from the densest point set)
-  double transfer_efficiency = 0;   // deposited / (Q·Σt)
+  double deposited_volume_mm3 = 0;                        // ∫ A dA over the workpiece (from the densest point set)
+  double transfer_efficiency = 0;                         // deposited / (Q·Σt)
   std::vector<std::pair<std::string, double>> timings_s;  // in phase order
   std::vector<std::string> warnings;
   DistributionReport distribution;
@@ -242,8 +242,8 @@ PlanResult plan(Mesh mesh, const PlanOptions& options, const ProgressFn& progres
 
 /// The steps of plan(), for callers that solve in their own way (the distributed coordinator).
 struct PlanSetup {
-  PlanResult result;                         // mesh, options, model, samples, timings so far
-  std::vector<GunLevel> levels;              // coarsest first
+  PlanResult result;             // mesh, options, model, samples, timings so far
+  std::vector<GunLevel> levels;  // coarsest first
   std::unique_ptr<OcclusionBackend> backend;
 };
 /// Samples, gun surface and levels, the occlusion backend.
@@ -259,6 +259,7 @@ PlanResult evaluate(Mesh mesh, GunState guns, std::vector<std::uint8_t> on_strip
 /// "embree", "egl" or "brute-force"; Error(kUsage) for another name, Error(kEnvironment) when
 /// the backend cannot start here. `threads` bounds the EGL contexts (0: one per OpenMP thread);
 /// a worker with one thread wants one context, not one per core.
-std::unique_ptr<OcclusionBackend> make_occlusion_backend(const std::string& name, const Mesh& occluders, int threads = 0);
+std::unique_ptr<OcclusionBackend> make_occlusion_backend(const std::string& name, const Mesh& occluders,
+                                                         int threads = 0);
 
 }  // namespace sprayplan

@@ -13,7 +13,7 @@ namespace sprayplan {
 
 struct ToleranceBand {
   double tolerance_pct = 0;
-  Index points = 0;          // counted: reachable and not masked
+  Index points = 0;  // counted: reachable and not masked
   double area_mm2 = 0;
   double inside = 0, above = 0, below = 0;  // shares of that area; they add up to 1
 };

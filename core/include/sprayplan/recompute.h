@@ -17,7 +17,7 @@ namespace sprayplan {
 class SurfaceQuery;
 
 struct RecomputeOptions {
-  Index points = 200;          // how many points are recomputed (spread evenly over the ids)
+  Index points = 200;  // how many points are recomputed (spread evenly over the ids)
   double hit_tolerance_mm = 1e-3;
 };
 

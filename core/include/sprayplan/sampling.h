@@ -24,9 +24,9 @@ struct SurfacePoints {
 };
 
 struct TurkOptions {
-  double spacing_mm = 4.2;     // one point per spacing² of area (SPEC §3)
+  double spacing_mm = 4.2;  // one point per spacing² of area (SPEC §3)
   std::uint64_t seed = 1;
-  int iterations = 40;         // repulsion rounds
+  int iterations = 40;  // repulsion rounds
   /// Repulsion radius as a multiple of the hexagonal neighbour distance h = spacing·√(2/√3).
   double repulsion_radius = 2.0;
   /// Ignore neighbours whose face normal points the other way (the far side of a thin wall).

@@ -4,11 +4,10 @@
 // one function, so that where they must agree they round alike. (bench/recompute_check keeps
 // its own on purpose: it is the independent recomputation.)
 
-#include <cmath>
-#include <limits>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>  // cross()
+#include <cmath>
+#include <limits>
 
 namespace sprayplan {
 

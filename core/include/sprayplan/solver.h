@@ -29,13 +29,13 @@ std::optional<SolverKind> parse_solver(std::string_view name);  // "none", "desc
 std::string_view solver_name(SolverKind kind);
 
 enum class Termination {
-  kStepTooSmall,       // descent: α fell below min_step
-  kStalled,            // Z fell by less than relative_decrease over `window` iterations
+  kStepTooSmall,  // descent: α fell below min_step
+  kStalled,       // Z fell by less than relative_decrease over `window` iterations
   kMaxIterations,
-  kConverged,          // L-BFGS-B: projected gradient below tolerance
-  kLineSearchFailed,   // L-BFGS-B could not find a decrease along its direction
-  kCancelled,          // the callback asked to stop
-  kNothingToDo,        // no variables
+  kConverged,         // L-BFGS-B: projected gradient below tolerance
+  kLineSearchFailed,  // L-BFGS-B could not find a decrease along its direction
+  kCancelled,         // the callback asked to stop
+  kNothingToDo,       // no variables
 };
 std::string_view termination_name(Termination t);
 
@@ -49,10 +49,10 @@ struct IterationRecord {
 struct SolverOptions {
   SolverKind kind = SolverKind::kLbfgsb;
   int max_iterations = 500;
-  double min_step = 1e-6;            // α threshold of the descent
-  double relative_decrease = 1e-7;   // over `window` iterations
+  double min_step = 1e-6;           // α threshold of the descent
+  double relative_decrease = 1e-7;  // over `window` iterations
   int window = 10;
-  bool move_distance = true;         // false: the distance block stays put
+  bool move_distance = true;  // false: the distance block stays put
   bool move_time = true;
   int lbfgs_memory = 10;
   /// Called after every iteration; return false to stop (kCancelled).

@@ -69,8 +69,8 @@ class SampleIndex {
 
   /// Appends to `out` (ascending) the samples inside the cone of half-angle γ with apex
   /// b + d_max·n and axis −n that face a gun at b + d·n for d = d_min or d = d_max.
-  void cone_candidates(const Eigen::Vector3d& b, const Eigen::Vector3d& n, double d_min, double d_max,
-                       double cos_gamma, std::vector<Index>& out) const;
+  void cone_candidates(const Eigen::Vector3d& b, const Eigen::Vector3d& n, double d_min, double d_max, double cos_gamma,
+                       std::vector<Index>& out) const;
 
   const Points& positions() const { return positions_; }
   const Points& normals() const { return normals_; }
@@ -114,9 +114,8 @@ std::unique_ptr<OcclusionBackend> make_brute_force_backend(const Mesh& occluders
 /// each gun's own interval when `intervals` holds one per gun (SPEC §2: admissible guns), else
 /// [options.distance_min_mm, options.distance_max_mm].
 PairSet compute_visibility(const SampleIndex& samples, const Points& gun_base, const Points& gun_direction,
-                           const Eigen::VectorXd& distance, const VisibilityOptions& options,
-                           OcclusionBackend& backend, VisibilitySummary* summary = nullptr,
-                           const DistanceIntervals& intervals = {});
+                           const Eigen::VectorXd& distance, const VisibilityOptions& options, OcclusionBackend& backend,
+                           VisibilitySummary* summary = nullptr, const DistanceIntervals& intervals = {});
 
 /// The candidates by testing every sample against every gun: the oracle for the cone query.
 PairSet brute_force_candidates(const Points& sample_positions, const Points& sample_normals, const Points& gun_base,

@@ -7,8 +7,8 @@
 // and finish with the same final statistics as a local run. This file's run() is only the wiring.
 
 #include <functional>
-#include <stdexcept>
 #include <map>
+#include <stdexcept>
 #include <string>
 
 #include "sprayplan/dist/transport.h"
@@ -18,13 +18,13 @@ namespace sprayplan::dist {
 
 struct CoordinatorOptions {
   int patches = 1;
-  int min_workers = 1;           // wait for this many live workers before assigning
-  double worker_wait_s = 60;     // then fail (exit 4) if they have not come
-  double patch_timeout_s = 0;    // reassign a patch whose worker is alive but silent this long; 0: never
+  int min_workers = 1;         // wait for this many live workers before assigning
+  double worker_wait_s = 60;   // then fail (exit 4) if they have not come
+  double patch_timeout_s = 0;  // reassign a patch whose worker is alive but silent this long; 0: never
   /// The final descent over all guns (P > 1), and per weighted round. With a three-hop overlap
   /// the stitched cover is already within 3 % of where 100 iterations end (docs/distribution.md).
   int global_iterations = 20;
-  int global_wls_rounds = 0;     // weighted rounds after it, while the interior maximum improves
+  int global_wls_rounds = 0;  // weighted rounds after it, while the interior maximum improves
   /// Overlap in visibility hops: 1 = the guns that see the patch's samples and the samples its
   /// guns see; each further hop adds the next ring. At 8 patches on the B-pillar three hops kept
   /// the maximum error along the patch borders within 10 % of the single-patch run's, two hops
@@ -33,8 +33,8 @@ struct CoordinatorOptions {
   /// A worker must show an assignment (busy on the patch, or its result) within this, else the
   /// patch goes to another worker and this one is passed over for the job (scheduler.h).
   double ack_timeout_s = 10;
-  std::string job_id;            // default: derived from the time and process; at most 200 bytes
-  std::string transport_name;    // for the report: "in-process" or "fast-dds"
+  std::string job_id;          // default: derived from the time and process; at most 200 bytes
+  std::string transport_name;  // for the report: "in-process" or "fast-dds"
   /// Polled about every 0.2 s while the patches run; true ends the job (Error kCancelled).
   std::function<bool()> cancelled;
   /// Results finished before (a journal's), by patch id: used if they match their task exactly

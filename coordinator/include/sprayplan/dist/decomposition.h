@@ -33,10 +33,10 @@ VisibilityOptions visibility_options(const PlanOptions& o);
 /// per-patch figures for report.json.
 struct Decomposition {
   std::vector<PatchTask> tasks;
-  std::vector<Index> sample_owner;   // owner patch of every sample
-  std::vector<PatchReport> patch;    // area, owned and halo counts
+  std::vector<Index> sample_owner;  // owner patch of every sample
+  std::vector<PatchReport> patch;   // area, owned and halo counts
   PartitionSummary partition;
-  bool coarse_solved = false;        // the coarsest level was solved here, globally
+  bool coarse_solved = false;  // the coarsest level was solved here, globally
   LevelReport coarse;
 };
 

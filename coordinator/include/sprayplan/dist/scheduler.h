@@ -33,11 +33,11 @@
 namespace sprayplan::dist {
 
 struct SchedulerPolicy {
-  int min_workers = 1;          // wait for this many usable workers before the first assignment
-  double worker_wait_s = 60;    // no usable worker this long (at the start: too few): the job fails
-  double patch_timeout_s = 0;   // an acknowledged patch solved longer than this goes back; 0: never
-  double ack_timeout_s = 10;    // an assignment not acknowledged this long goes back
-  int max_attempts = 3;         // failed results of one patch before the job fails
+  int min_workers = 1;         // wait for this many usable workers before the first assignment
+  double worker_wait_s = 60;   // no usable worker this long (at the start: too few): the job fails
+  double patch_timeout_s = 0;  // an acknowledged patch solved longer than this goes back; 0: never
+  double ack_timeout_s = 10;   // an assignment not acknowledged this long goes back
+  int max_attempts = 3;        // failed results of one patch before the job fails
   bool validate(std::string* error) const;
 };
 
@@ -46,19 +46,19 @@ class PatchScheduler {
   enum class Phase { kPending, kAssigned, kDone };
   struct Patch {
     Phase phase = Phase::kPending;
-    std::string worker;             // the current (or, when done, the delivering) worker
-    int attempt = -1;               // of the latest assignment
+    std::string worker;  // the current (or, when done, the delivering) worker
+    int attempt = -1;    // of the latest assignment
     int failures = 0;
     bool acknowledged = false;
-    bool reused = false;            // done before the job started (a journal's result)
+    bool reused = false;  // done before the job started (a journal's result)
     Clock::time_point assigned_at{};
     std::string last_error;
   };
   enum class Verdict {
-    kAccepted,    // the patch is done with this result
-    kDuplicate,   // the patch was done already: the first result stands
-    kRetry,       // a failed result: the patch goes back to the queue
-    kIgnored,     // not this job's, or the job is over
+    kAccepted,   // the patch is done with this result
+    kDuplicate,  // the patch was done already: the first result stands
+    kRetry,      // a failed result: the patch goes back to the queue
+    kIgnored,    // not this job's, or the job is over
   };
 
   PatchScheduler(std::string job_id, int patches, SchedulerPolicy policy, Clock::time_point now);

@@ -27,11 +27,11 @@ struct SolveSettings {
   double cd = 5, ct = 5;
   double neighbour_angle_deg = 180;  // smoothness neighbours face within this angle (180: any)
   double reach_min_fraction = 0;     // of the nominal rate, for a sample to count (reach.h)
-  std::string solver = "lbfgsb";         // "lbfgsb" or "descent"
+  std::string solver = "lbfgsb";     // "lbfgsb" or "descent"
   std::int32_t max_iterations = 200;
   double relative_decrease = 1e-5;
   std::int32_t wls_rounds = 5, wls_max_iterations = 50, correction_iterations = 20;
-  std::string visibility = "embree";     // "embree" or "egl"
+  std::string visibility = "embree";  // "embree" or "egl"
 };
 
 /// Published once per job, durable: a worker that starts late still gets it.
@@ -62,7 +62,7 @@ struct PatchTask {
     Points base, direction;
     std::vector<std::uint8_t> on_strip;
     Eigen::VectorXd distance_lo_mm, distance_hi_mm;  // each gun's admissible interval (SPEC §2)
-    Index owned_guns = 0;  // [0, owned_guns) are the patch's own
+    Index owned_guns = 0;                            // [0, owned_guns) are the patch's own
   };
   std::vector<Level> levels;  // coarsest first
   /// When the coordinator solved a coarser level globally: levels[0]'s transferred start
@@ -87,7 +87,7 @@ struct PatchResult {
   std::string worker_id;
   std::int32_t attempt = 0;
   bool ok = true;
-  std::string error;  // when !ok: one line
+  std::string error;           // when !ok: one line
   std::vector<Index> gun_ids;  // finest level, owned
   Eigen::VectorXd distance_mm, time_s;
   std::vector<Index> sample_ids;  // owned
@@ -108,9 +108,9 @@ struct WorkerStatus {
   std::string host;
   std::int32_t threads = 1;
   WorkerState state = WorkerState::kIdle;
-  std::string job_id;        // busy: the patch it solves
+  std::string job_id;  // busy: the patch it solves
   std::int32_t patch_id = -1;
-  std::string visibility;    // the backend description it would use
+  std::string visibility;  // the backend description it would use
 };
 
 enum class JobState : std::int32_t { kQueued = 0, kRunning = 1, kSucceeded = 2, kFailed = 3 };

@@ -28,9 +28,9 @@ struct WorkerInfo {
 class CoordinatorTransport {
  public:
   virtual ~CoordinatorTransport() = default;
-  virtual void publish_job(const JobDescription& job) = 0;       // durable, once per job
-  virtual void publish_task(const PatchTask& task) = 0;          // durable, keyed by (job, patch)
-  virtual void publish_assignment(const Assignment& a) = 0;      // keyed by (job, patch)
+  virtual void publish_job(const JobDescription& job) = 0;   // durable, once per job
+  virtual void publish_task(const PatchTask& task) = 0;      // durable, keyed by (job, patch)
+  virtual void publish_assignment(const Assignment& a) = 0;  // keyed by (job, patch)
   virtual void publish_status(const JobStatus& s) = 0;
   /// The workers known now, the dead ones included (alive = false) until they come back.
   virtual std::vector<WorkerInfo> workers() = 0;

@@ -5,9 +5,9 @@
 // construct, run() until stop() or the idle limit, destroy.
 
 #include <atomic>
-#include <memory>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 
 #include "sprayplan/deposition.h"
