@@ -260,6 +260,7 @@ int main(int argc, char** argv) {
           exe, "--domain", std::to_string(o.domain_id), "--lease", std::to_string(o.lease_s), "--child", id};
       if (!o.profile_file.empty()) args.insert(args.end(), {"--profile", o.profile_file});
       std::vector<char*> argv_c;
+      argv_c.reserve(args.size() + 1);
       for (auto& s : args) argv_c.push_back(s.data());
       argv_c.push_back(nullptr);
       pid_t pid;

@@ -195,7 +195,7 @@ int main(int argc, char** argv) {
   std::printf(
       "  of the %lld disagreeing pairs, %lld face the gun inside its cone at d = 48.75 mm (the rest carry no "
       "spray now: back-facing or outside the current cone)\n",
-      static_cast<long long>(embree_only + egl_only), static_cast<long long>(weighted));
+      static_cast<long long>(embree_only) + static_cast<long long>(egl_only), static_cast<long long>(weighted));
   // Thickness from either pair set, every gun spraying 0.4 s (about the paper's mean time).
   const GunState state{base.position, dir, d, Eigen::VectorXd::Constant(guns, 0.4)};
   const DepositionModel model;

@@ -53,7 +53,8 @@ int main(int argc, char** argv) {
       "all parts: %lld candidates, %lld Embree-occluded; %lld disagree (the exact test sides with EGL in %lld): "
       "pairs %.4f %%, occluded %.4f %%\n",
       static_cast<long long>(total.candidates), static_cast<long long>(total.embree_occluded()),
-      static_cast<long long>(total.embree_only + total.egl_only), static_cast<long long>(total.oracle_with_egl),
+      static_cast<long long>(total.embree_only) + static_cast<long long>(total.egl_only),
+      static_cast<long long>(total.oracle_with_egl),
       100.0 * (1 - double(total.embree_only + total.egl_only) / double(std::max<std::int64_t>(1, total.candidates))),
       100.0 * (1 - double(total.egl_only) / double(std::max<std::int64_t>(1, total.embree_occluded()))));
   return 0;

@@ -130,7 +130,7 @@ double intersect(const Triangle& tri, const Vector3d& o, const Vector3d& d) {
 
 // The closest point of a triangle to p (Ericson, Real-Time Collision Detection, 5.1.5).
 Vector3d closest_on_triangle(const Triangle& tri, const Vector3d& p) {
-  const Vector3d a = tri.v0, b = tri.v0 + tri.e1, c = tri.v0 + tri.e2;
+  Vector3d a = tri.v0, b = tri.v0 + tri.e1, c = tri.v0 + tri.e2;  // not const: returned
   const Vector3d ab = b - a, ac = c - a, ap = p - a;
   const double d1 = ab.dot(ap), d2 = ac.dot(ap);
   if (d1 <= 0 && d2 <= 0) return a;

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <deque>
@@ -551,10 +552,9 @@ int run_submit(SubmitArguments& a, CLI::App& command) {
         return 0;
       }
       char line[512];
-      std::snprintf(
-          line, sizeof line, "job %s: %s %s, patches %d/%d%s", r.job_id.c_str(), service_state_name(p.state),
-          p.phase.c_str(), p.patches_done, p.patches_total,
-          p.eta_s >= 0 ? (", about " + std::to_string(static_cast<int>(p.eta_s + 0.5)) + " s left").c_str() : "");
+      std::snprintf(line, sizeof line, "job %s: %s %s, patches %d/%d%s", r.job_id.c_str(), service_state_name(p.state),
+                    p.phase.c_str(), p.patches_done, p.patches_total,
+                    p.eta_s >= 0 ? (", about " + std::to_string(std::lround(p.eta_s)) + " s left").c_str() : "");
       if (!a.plan.quiet && line != last_line) {
         if (tty)
           std::fprintf(stderr, "\r\033[K%s", line);

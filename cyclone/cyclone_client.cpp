@@ -18,6 +18,7 @@
 
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -246,11 +247,10 @@ int submit(const Args& a) {
       const auto* p = static_cast<const sprayplan_dds_JobProgress*>(samples[i]);
       if (job_id != p->job_id) continue;
       char line[512];
-      std::snprintf(
-          line, sizeof line, "job %s: %s %s, patches %u/%u%s%s", p->job_id, state_name(p->state), p->phase,
-          p->patches_done, p->patches_total,
-          p->eta_s >= 0 ? (", about " + std::to_string(static_cast<int>(p->eta_s + 0.5)) + " s left").c_str() : "",
-          *p->message ? (std::string(": ") + p->message).c_str() : "");
+      std::snprintf(line, sizeof line, "job %s: %s %s, patches %u/%u%s%s", p->job_id, state_name(p->state), p->phase,
+                    p->patches_done, p->patches_total,
+                    p->eta_s >= 0 ? (", about " + std::to_string(std::lround(p->eta_s)) + " s left").c_str() : "",
+                    *p->message ? (std::string(": ") + p->message).c_str() : "");
       if (!a.quiet && line != last_line) {
         if (tty)
           std::fprintf(stderr, "\r\033[K%s", line);
@@ -407,9 +407,7 @@ int cancel(const Args& a) {
                           std::to_string(static_cast<int>(a.timeout_s)) + " s");
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"sprayplan-cyclone-client: a job client of `sprayplan serve` over Eclipse Cyclone DDS"};
   app.require_subcommand(1);
   Args a;
@@ -455,4 +453,18 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sprayplan-cyclone-client: error: %s\n", e.what());
     return 4;
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Only setting up the command line can throw here (run() catches the rest).
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "sprayplan-cyclone-client: error: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "sprayplan-cyclone-client: error: unknown exception\n");
+  }
+  return 4;
 }

@@ -141,9 +141,9 @@ bool request_from_dds(const d::JobRequest& in, JobRequest* out, std::string* why
   out->workpiece.vertices.resize(nv, 3);
   out->workpiece.faces.resize(nf, 3);
   for (Index i = 0; i < nv; ++i)
-    for (int k = 0; k < 3; ++k) out->workpiece.vertices(i, k) = v[static_cast<size_t>(3 * i + k)];
+    for (int k = 0; k < 3; ++k) out->workpiece.vertices(i, k) = v[3 * static_cast<size_t>(i) + static_cast<size_t>(k)];
   for (Index i = 0; i < nf; ++i)
-    for (int k = 0; k < 3; ++k) out->workpiece.faces(i, k) = f[static_cast<size_t>(3 * i + k)];
+    for (int k = 0; k < 3; ++k) out->workpiece.faces(i, k) = f[3 * static_cast<size_t>(i) + static_cast<size_t>(k)];
   if (!t.empty()) out->workpiece.vertex_target_mm = Eigen::Map<const Eigen::VectorXd>(t.data(), nv);
   return true;
 }
@@ -399,7 +399,7 @@ void ServiceEndpoint::publish_request(const JobRequest& r) {
   s.workpiece().vertices(flat(r.workpiece.vertices));
   std::vector<std::int32_t> faces(static_cast<size_t>(r.workpiece.faces.size()));
   for (Index i = 0; i < r.workpiece.faces.rows(); ++i)
-    for (int k = 0; k < 3; ++k) faces[static_cast<size_t>(3 * i + k)] = r.workpiece.faces(i, k);
+    for (int k = 0; k < 3; ++k) faces[3 * static_cast<size_t>(i) + static_cast<size_t>(k)] = r.workpiece.faces(i, k);
   s.workpiece().faces(faces);
   if (r.workpiece.vertex_target_mm.size() > 0)
     s.workpiece().vertex_target_mm(

@@ -97,7 +97,8 @@ bool mesh_from(const std::string& b, Mesh* m) {
   for (Index i = 0; i < nf; ++i)
     for (int k = 0; k < 3; ++k, p += 4) std::memcpy(&m->faces(i, k), p, 4);
   m->vertex_target_mm.resize(nt);
-  std::memcpy(m->vertex_target_mm.data(), p, static_cast<size_t>(nt) * 8);
+  // An empty target has no data pointer, and memcpy from or to null is undefined even for 0 bytes.
+  if (nt > 0) std::memcpy(m->vertex_target_mm.data(), p, static_cast<size_t>(nt) * 8);
   return true;
 }
 
@@ -182,7 +183,7 @@ std::vector<JournalEntry> JobJournal::load() const {
   std::vector<JournalEntry> out;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(fs::path(dir_) / "jobs", ec)) {
-    const fs::path d = e.path();
+    const fs::path& d = e.path();
     if (!fs::exists(d / "state.json")) continue;  // killed before the acceptance was complete
     try {
       JournalEntry j;

@@ -96,11 +96,11 @@ TEST(Admissible, GunsOfAnInsideOutSolidAllStandInTheMaterial) {
   flip_orientation(cube);
   const SurfaceQuery q(cube);
   const Points fn = face_normals(cube);
-  Points base(cube.num_faces(), 3), dir = fn;
+  Points base(cube.num_faces(), 3);
   for (Index f = 0; f < cube.num_faces(); ++f)
     base.row(f) = (cube.corner(f, 0) + cube.corner(f, 1) + cube.corner(f, 2)) / 3;
   AdmissibilitySummary sum;
-  admissible_intervals(q, base, dir, AdmissibilityOptions{}, &sum);
+  admissible_intervals(q, base, fn, AdmissibilityOptions{}, &sum);
   // Inside a 100 mm cube a gun at d ∈ [32.5, 65] is within 15 mm of a wall only near the
   // faces' rims; the centre guns are free but stand in the material: the ray test cannot
   // tell that the cube is the part. That is the orientation's job (test_orientation.cpp);

@@ -22,7 +22,7 @@ namespace fs = std::filesystem;
 using test::read_all;
 
 fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::path(SPRAYPLAN_TEST_TMP_DIR) / "atomic_file" / name;
+  fs::path dir = fs::path(SPRAYPLAN_TEST_TMP_DIR) / "atomic_file" / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

@@ -350,6 +350,7 @@ pid_t spawn_helper(const std::string& test, const std::vector<std::string>& extr
   for (char** e = environ; *e; ++e) env.emplace_back(*e);
   env.insert(env.end(), extra_env.begin(), extra_env.end());
   std::vector<char*> envp;
+  envp.reserve(env.size() + 1);
   for (std::string& e : env) envp.push_back(e.data());
   envp.push_back(nullptr);
   const std::string exe = self_exe();
@@ -762,6 +763,7 @@ TEST_F(DdsTransport, CoordinatorStartedAfterEightWorkerProcessesFindsThemAll) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   std::vector<pid_t> children;
+  children.reserve(8);
   for (int i = 0; i < 8; ++i)
     children.push_back(
         spawn_helper("DdsHelper.WorkerProcess", {"SPRAYPLAN_DDS_HELPER_DOMAIN=" + std::to_string(options(7).domain_id),

@@ -15,7 +15,7 @@ constexpr double kDeg = std::numbers::pi / 180;
 
 std::string write_file(const std::string& name, const std::string& text) {
   std::filesystem::create_directories(SPRAYPLAN_TEST_TMP_DIR);
-  const std::string path = std::string(SPRAYPLAN_TEST_TMP_DIR) + "/" + name;
+  std::string path = std::string(SPRAYPLAN_TEST_TMP_DIR) + "/" + name;
   std::ofstream(path) << text;
   return path;
 }

@@ -30,7 +30,7 @@ std::string tmp_path(const std::string& name) {
 }
 
 std::string write_bytes(const std::string& name, const std::string& bytes) {
-  const std::string path = tmp_path(name);
+  std::string path = tmp_path(name);
   std::ofstream(path, std::ios::binary | std::ios::trunc)
       .write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   return path;
@@ -100,7 +100,7 @@ std::string expect_input_error(const std::string& path, const std::string& fragm
   try {
     load_mesh(path, o);
   } catch (const Error& e) {
-    const std::string m = e.what();
+    std::string m = e.what();
     EXPECT_EQ(e.kind(), ErrorKind::kInput) << m;
     EXPECT_NE(m.find("'" + path + "'"), std::string::npos) << m;
     EXPECT_NE(m.find(fragment), std::string::npos) << "expected '" << fragment << "' in: " << m;

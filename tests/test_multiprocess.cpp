@@ -67,7 +67,7 @@ class MultiProcess : public ::testing::Test {
   }
   /// The same job through the in-process transport, for comparison.
   std::string in_process(int patches) const {
-    const std::string out = dir_ + "/in-process-" + std::to_string(patches);
+    std::string out = dir_ + "/in-process-" + std::to_string(patches);
     std::string cmd = "plan " + dir_ + "/plane.ply --workers 2";
     for (const std::string& s : job(patches, out)) cmd += " " + s;
     EXPECT_EQ(test::run_cli(cmd, dir_).status, 0);

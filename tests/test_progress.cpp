@@ -128,6 +128,7 @@ TEST(Progress, JsonProgressIsOneObjectALine) {
   const std::vector<std::string> l = lines(read_all(s.out));
   ASSERT_EQ(l.size(), 5u);
   std::vector<json> j;
+  j.reserve(l.size());
   for (const std::string& x : l) j.push_back(json::parse(x));
   EXPECT_EQ(j[0]["event"], "phase");
   EXPECT_EQ(j[0]["phase"], "sampling");

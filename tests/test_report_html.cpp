@@ -52,14 +52,14 @@ struct Pixels {
   double drawn_share() const {
     size_t n = 0;
     for (size_t i = 0; i + 2 < rgb.size(); i += 3) n += rgb[i] != 255 || rgb[i + 1] != 255 || rgb[i + 2] != 255;
-    return rgb.empty() ? 0 : static_cast<double>(n) / static_cast<double>(rgb.size() / 3);
+    return rgb.empty() ? 0 : 3.0 * static_cast<double>(n) / static_cast<double>(rgb.size());
   }
   /// Share of pixels whose channels differ by more than 60 (coloured, not grey or white).
   double coloured_share() const {
     size_t n = 0;
     for (size_t i = 0; i + 2 < rgb.size(); i += 3)
       n += std::max({rgb[i], rgb[i + 1], rgb[i + 2]}) - std::min({rgb[i], rgb[i + 1], rgb[i + 2]}) > 60;
-    return rgb.empty() ? 0 : static_cast<double>(n) / static_cast<double>(rgb.size() / 3);
+    return rgb.empty() ? 0 : 3.0 * static_cast<double>(n) / static_cast<double>(rgb.size());
   }
 };
 
@@ -211,7 +211,7 @@ TEST_F(ReportHtml, DistributedRunsShowThePatches) {
     size_t n = 0;
     for (size_t i = 0; i + 2 < p.rgb.size(); i += 3)
       n += std::abs(p.rgb[i] - r0) < 8 && std::abs(p.rgb[i + 1] - g0) < 8 && std::abs(p.rgb[i + 2] - b0) < 8;
-    return static_cast<double>(n) / static_cast<double>(p.rgb.size() / 3);
+    return 3.0 * static_cast<double>(n) / static_cast<double>(p.rgb.size());
   };
   EXPECT_GT(share_of(31, 120, 180), 0.1);  // category_colours()[0]
   EXPECT_GT(share_of(51, 160, 44), 0.1);   // category_colours()[1]

@@ -27,6 +27,7 @@ PlanResult run_in_process(Mesh mesh, const PlanOptions& options, int workers, Co
     wo.threads = per_worker;
     crew.push_back(std::make_unique<Worker>(*endpoints.back(), wo));
   }
+  threads.reserve(crew.size());
   for (auto& w : crew) threads.emplace_back([&w] { w->run(); });
   auto stop_all = [&] {
     for (auto& w : crew) w->stop();

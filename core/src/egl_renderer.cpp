@@ -177,8 +177,9 @@ class Renderer::Impl {
       glEnableVertexAttribArray(0);
       glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), nullptr);
       glEnableVertexAttribArray(1);
-      glVertexAttribIPointer(1, 1, GL_UNSIGNED_INT, sizeof(Vertex),
-                             reinterpret_cast<const void*>(offsetof(Vertex, face)));
+      glVertexAttribIPointer(
+          1, 1, GL_UNSIGNED_INT, sizeof(Vertex),
+          reinterpret_cast<const void*>(offsetof(Vertex, face)));  // NOLINT(performance-no-int-to-ptr)
       glGenBuffers(1, &s.indices.id);
       glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, s.indices.id);  // recorded in the VAO
       glBindVertexArray(0);
@@ -457,7 +458,7 @@ class Renderer::Impl {
     const std::int32_t base = static_cast<std::int32_t>(slot.thin_items.size());
     for (int c = 0; c < n * n; ++c) count[c + 1] += count[c];
     for (int c = 0; c <= n * n; ++c) slot.thin_begin.push_back(base + count[c]);
-    slot.thin_items.resize(static_cast<size_t>(base + count[n * n]));
+    slot.thin_items.resize(static_cast<size_t>(base) + static_cast<size_t>(count[n * n]));
     for (std::int64_t k = v.thin_first; k < v.thin_first + v.thin_count; ++k) {
       int x0, x1, y0, y1;
       range(slot.thin[k], 0, x0, x1);
@@ -626,6 +627,7 @@ class Renderer::Impl {
       glUniform1i(loc_item_view_index_, static_cast<GLint>(k));
       glDrawElements(
           GL_TRIANGLES, static_cast<GLsizei>(3 * v.face_count), GL_UNSIGNED_INT,
+          // NOLINTNEXTLINE(performance-no-int-to-ptr): GL takes a buffer offset as a pointer
           reinterpret_cast<const void*>(static_cast<std::uintptr_t>(3 * v.face_first * sizeof(std::uint32_t))));
     }
 

@@ -164,7 +164,7 @@ class CaptureStream : public Assimp::LogStream {
     std::string m(message);
     while (!m.empty() && (m.back() == '\n' || m.back() == '\r')) m.pop_back();
     // Drop the "Warn,  T0: " prefix.
-    if (const auto colon = m.find(": "); colon != std::string::npos && colon < 16) m.erase(0, colon + 2);
+    if (const auto colon = m.find(": "); colon < 16) m.erase(0, colon + 2);  // npos is not < 16
     if (lines_->size() < 5 && std::find(lines_->begin(), lines_->end(), m) == lines_->end()) lines_->push_back(m);
   }
 

@@ -268,7 +268,9 @@ bool PlanOptions::validate(std::string* error) const {
     return true;
   };
   if (!positive(target_mm, "target_mm") || !positive(sample_spacing_mm, "sample_spacing_mm") ||
-      !positive(gun_spacing_mm, "gun_spacing_mm") || !positive(distance_min_mm, "distance_min_mm")) {
+      !positive(gun_spacing_mm, "gun_spacing_mm") || !positive(distance_min_mm, "distance_min_mm") ||
+      !positive(unit_scale, "unit_scale")) {
+    // positive() has said why.
   } else if (!(distance_max_mm >= distance_min_mm) || !std::isfinite(distance_max_mm)) {
     why << "distance_max_mm must be >= distance_min_mm (" << distance_min_mm << "), got " << distance_max_mm;
   } else if (levels < 1 || levels > 8) {
@@ -320,7 +322,6 @@ bool PlanOptions::validate(std::string* error) const {
     why << "dense_factor must be 0 (off) or lie in [1, 8], got " << dense_factor;
   } else if (!(wls_judge_factor == 0 || (wls_judge_factor >= 0.5 && wls_judge_factor <= 4))) {
     why << "wls_judge_factor must be 0 (judge at the samples) or lie in [0.5, 4], got " << wls_judge_factor;
-  } else if (!positive(unit_scale, "unit_scale")) {
   } else if (units != "mm" && units != "cm" && units != "m" && units != "in") {
     why << "units must be mm, cm, m or in, got '" << units << "'";
   }

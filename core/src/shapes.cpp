@@ -600,6 +600,7 @@ std::string_view shape_name(Shape shape) {
 
 std::vector<std::string_view> shape_names() {
   std::vector<std::string_view> names;
+  names.reserve(std::size(kNames));
   for (const auto& entry : kNames) names.push_back(entry.second);
   return names;
 }
