@@ -42,6 +42,22 @@ if(SPRAYPLAN_WERROR)
 endif()
 add_library(sprayplan::warnings ALIAS sprayplan_warnings)
 
+# Sanitizer builds (deploy/sanitize.sh): every target, generated DDS code included, so that the
+# instrumented and uninstrumented halves of one process never disagree about a container's layout.
+set(SPRAYPLAN_SANITIZE "" CACHE STRING "Empty, 'address,undefined' or 'thread'")
+if(SPRAYPLAN_SANITIZE)
+  if(NOT SPRAYPLAN_SANITIZE MATCHES "^(address,undefined|address|undefined|thread)$")
+    message(FATAL_ERROR "SPRAYPLAN_SANITIZE='${SPRAYPLAN_SANITIZE}': use address,undefined or thread")
+  endif()
+  # -g1: line tables for the reports' stacks at a fraction of -g's compile time.
+  add_compile_options(-fsanitize=${SPRAYPLAN_SANITIZE} -fno-omit-frame-pointer -g1)
+  if(SPRAYPLAN_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)  # undefined behaviour fails the test
+  endif()
+  add_link_options(-fsanitize=${SPRAYPLAN_SANITIZE})
+  add_compile_definitions(SPRAYPLAN_SANITIZED="${SPRAYPLAN_SANITIZE}")
+endif()
+
 add_subdirectory(core)
 add_subdirectory(idl)
 add_subdirectory(worker)

@@ -5,6 +5,19 @@ find_package(PNG REQUIRED)  # reads the headless browser's screenshot of report.
 include(GoogleTest)
 
 file(GLOB SPRAYPLAN_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+# A sanitizer build (deploy/sanitize.sh) compiles only the concepts it runs: an instrumented
+# build of every test file would not fit the test budget on two cores.
+set(SPRAYPLAN_TEST_CONCEPTS "" CACHE STRING "Only these test_<concept>.cpp files (semicolon list); empty: all")
+if(SPRAYPLAN_TEST_CONCEPTS)
+  set(SPRAYPLAN_UNIT_TESTS)
+  foreach(concept IN LISTS SPRAYPLAN_TEST_CONCEPTS)
+    set(file ${CMAKE_CURRENT_SOURCE_DIR}/test_${concept}.cpp)
+    if(NOT EXISTS ${file})
+      message(FATAL_ERROR "SPRAYPLAN_TEST_CONCEPTS: no tests/test_${concept}.cpp")
+    endif()
+    list(APPEND SPRAYPLAN_UNIT_TESTS ${file})
+  endforeach()
+endif()
 add_executable(sprayplan_tests ${SPRAYPLAN_UNIT_TESTS})
 target_link_libraries(sprayplan_tests PRIVATE sprayplan::coordinator sprayplan::dds sprayplan::worker sprayplan::core
                       sprayplan::warnings GTest::gtest_main
@@ -18,7 +31,9 @@ add_dependencies(sprayplan_tests sprayplan)
 # The DDS-Security tests' red-team participant (forged results of the right shape).
 add_executable(sprayplan_test_forger dds_forger.cpp)
 target_link_libraries(sprayplan_test_forger PRIVATE sprayplan::dds sprayplan::warnings nlohmann_json::nlohmann_json)
-add_dependencies(sprayplan_tests sprayplan_test_forger)
+if(NOT SPRAYPLAN_TEST_CONCEPTS OR "security" IN_LIST SPRAYPLAN_TEST_CONCEPTS)
+  add_dependencies(sprayplan_tests sprayplan_test_forger)
+endif()
 target_compile_definitions(sprayplan_tests PRIVATE
   SPRAYPLAN_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
   SPRAYPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -51,7 +66,7 @@ add_test(NAME security_netns
 set_tests_properties(security_netns PROPERTIES TIMEOUT 600)
 # The Cyclone DDS client against the Fast DDS service (domain 210), likewise isolated; only where
 # Cyclone is (cyclone/CMakeLists.txt).
-if(SPRAYPLAN_HAVE_CYCLONE)
+if(SPRAYPLAN_HAVE_CYCLONE AND (NOT SPRAYPLAN_TEST_CONCEPTS OR "cyclone_client" IN_LIST SPRAYPLAN_TEST_CONCEPTS))
   add_dependencies(sprayplan_tests sprayplan-cyclone-client sprayplan-cyclone-example)
   target_compile_definitions(sprayplan_tests PRIVATE
                              SPRAYPLAN_CYCLONE_CLIENT="$<TARGET_FILE:sprayplan-cyclone-client>"
@@ -66,7 +81,8 @@ add_test(NAME debian_package
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/tmp/package ${PROJECT_VERSION} $<BOOL:${SPRAYPLAN_HAVE_CYCLONE}>)
 set_tests_properties(debian_package PROPERTIES TIMEOUT 600)
-# Build guards: the files .clang-format keeps formatted, and .clang-tidy's checks over them.
+# Build guards: every tracked source formatted by .clang-format, and .clang-tidy's checks over the
+# sources changed since the tree was last found clean (tests/tidy_check.sh says how).
 find_program(CLANG_FORMAT clang-format)
 find_program(CLANG_TIDY clang-tidy)
 if(CLANG_FORMAT)
@@ -74,5 +90,5 @@ if(CLANG_FORMAT)
 endif()
 if(CLANG_TIDY)
   add_test(NAME clang_tidy COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tidy_check.sh ${PROJECT_BINARY_DIR})
-  set_tests_properties(clang_tidy PROPERTIES TIMEOUT 900)
+  set_tests_properties(clang_tidy PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 endif()

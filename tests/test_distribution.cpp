@@ -285,9 +285,12 @@ TEST(Distribution, TheSameJobIdWithOtherContentIsAnotherJob) {
   EXPECT_EQ(second.distribution.job_id, "reused");
   EXPECT_NE(first.distribution.job_key, second.distribution.job_key);
   EXPECT_EQ(second.distribution.job_key.rfind("reused~", 0), 0u) << second.distribution.job_key;
+  // Eigen's == and != need equal sizes (an assertion, and out-of-bounds reads under NDEBUG).
+  ASSERT_EQ(second.guns.time_s.size(), reference.guns.time_s.size());
   EXPECT_EQ(second.guns.distance_mm, reference.guns.distance_mm);
   EXPECT_EQ(second.guns.time_s, reference.guns.time_s);
-  EXPECT_NE(first.guns.time_s, second.guns.time_s);
+  // The wider cone gives other guns: another count, or other times.
+  EXPECT_FALSE(first.guns.time_s.size() == second.guns.time_s.size() && first.guns.time_s == second.guns.time_s);
 }
 
 TEST(Distribution, FinishedPatchesAreReusedAndOnlyTheRestIsSolved) {

@@ -44,7 +44,7 @@ constexpr rlim_t kChildAddressSpace = rlim_t{1} << 30;
 constexpr int kLoadedOrRefused = 0, kOtherException = 1, kBadAlloc = 2;
 
 fs::path fuzz_dir() {
-  const fs::path dir = fs::path(SPRAYPLAN_TEST_TMP_DIR) / "fuzz_readers";
+  fs::path dir = fs::path(SPRAYPLAN_TEST_TMP_DIR) / "fuzz_readers";
   fs::create_directories(dir);
   return dir;
 }
@@ -292,8 +292,14 @@ Mutant mutate(const Seed& s, std::mt19937_64& rng, int round) {
 
 /// In the child: load, then estimate the run, as `sprayplan plan` would.
 [[noreturn]] void child(const std::string& path) {
+#if defined(SPRAYPLAN_SANITIZED)
+  // AddressSanitizer reserves terabytes of shadow address space; deploy/sanitize.sh caps each
+  // allocation at the same 1 GiB instead (ASAN_OPTIONS max_allocation_size_mb), and one above
+  // it ends the child with a report, a failure as bad_alloc is here.
+#else
   const rlimit as{kChildAddressSpace, kChildAddressSpace};
   setrlimit(RLIMIT_AS, &as);
+#endif
   alarm(kChildAlarmS);
   int code = kLoadedOrRefused;
   const PlanOptions defaults;

@@ -86,8 +86,9 @@ inline __attribute__((always_inline)) void pair_loop(const KernelArgs<Real>& a, 
 }
 
 // One clone per x86-64 level, picked at load time: the same IEEE operations in every clone (the
-// project compiles without FP contraction), so the same bits on every machine.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__)
+// project compiles without FP contraction), so the same bits on every machine. Not under
+// ThreadSanitizer: the instrumented ifunc resolver runs before its runtime and crashes.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__) && !defined(__SANITIZE_THREAD__)
 #define SPRAYPLAN_KERNEL_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
 #define SPRAYPLAN_KERNEL_CLONES
