@@ -4,7 +4,7 @@
 # ThreadSanitizer) where it fits the 20-minute test budget.
 # Usage: test.sh [--sanitize | --no-sanitize]
 #   default: the sanitizer stage on 4 cores or more. On 2 cores it does not fit (docs/report.md,
-#   "Build guards": about 13 minutes for ASan + UBSan alone, after the 13 of the Release suite),
+#   "Build guards": 23.6 minutes for ASan + UBSan and TSan, after the 13 of the Release suite),
 #   so it is left to `--sanitize` or `deploy/sanitize.sh`, and the run says so.
 set -euo pipefail
 cd "$(dirname "$0")/.."
