@@ -17,13 +17,14 @@ generator=()
 command -v ninja >/dev/null && generator=(-G Ninja)
 
 configure() {  # DIR SANITIZERS CONCEPTS
-  if [[ ! -f $1/CMakeCache.txt ]]; then
-    # -O1: instrumented Eigen at -O0 is too slow to run the tests. Warnings are the Release
-    # build's business (GCC's -Wmaybe-uninitialized misfires inside instrumented libstdc++).
-    cmake -S . -B "$1" "${generator[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 \
-      -DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -DSPRAYPLAN_SANITIZE="$2" -DSPRAYPLAN_WERROR=OFF \
-      -DSPRAYPLAN_BUILD_BENCH=OFF "-DSPRAYPLAN_TEST_CONCEPTS=$3" >/dev/null
-  fi
+  # Configured on every run, so that a changed list of concepts takes effect. -O1: instrumented
+  # Eigen at -O0 is too slow to run the tests. Warnings are the Release build's business (GCC's
+  # -Wmaybe-uninitialized misfires inside instrumented libstdc++).
+  local gen=("${generator[@]}")
+  [[ -f $1/CMakeCache.txt ]] && gen=()  # the generator of an existing tree cannot change
+  cmake -S . -B "$1" "${gen[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 \
+    -DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -DSPRAYPLAN_SANITIZE="$2" -DSPRAYPLAN_WERROR=OFF \
+    -DSPRAYPLAN_BUILD_BENCH=OFF "-DSPRAYPLAN_TEST_CONCEPTS=$3" >/dev/null
 }
 
 # In-process tests run directly; the DDS ones inside a loopback-only network namespace, as in

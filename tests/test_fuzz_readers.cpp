@@ -292,8 +292,8 @@ Mutant mutate(const Seed& s, std::mt19937_64& rng, int round) {
 
 /// In the child: load, then estimate the run, as `sprayplan plan` would.
 [[noreturn]] void child(const std::string& path) {
-#if defined(SPRAYPLAN_SANITIZED)
-  // AddressSanitizer reserves terabytes of shadow address space; deploy/sanitize.sh caps each
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  // These sanitizers reserve terabytes of shadow address space; deploy/sanitize.sh caps each
   // allocation at the same 1 GiB instead (ASAN_OPTIONS max_allocation_size_mb), and one above
   // it ends the child with a report, a failure as bad_alloc is here.
 #else
