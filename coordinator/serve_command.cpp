@@ -19,6 +19,7 @@
 #include "dds_service.h"
 #include "dds_transport.h"
 #include "job_journal.h"
+#include "job_listing.h"
 #include "json_config.h"
 #include "progress.h"
 #include "sprayplan/dist/coordinator.h"
@@ -604,25 +605,11 @@ int run_jobs(const JobsArguments& a) {
   // The durable states follow the match.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const auto& all = ep.progress();
-  if (!a.json) std::printf("%-40s %-10s %-16s %9s %8s  %s\n", "JOB", "STATE", "PHASE", "PATCHES", "ETA_S", "MESSAGE");
-  for (const auto& [id, p] : all) {
-    if (a.json) {
-      std::printf("%s\n", json{{"job_id", id},
-                               {"state", service_state_name(p.state)},
-                               {"phase", p.phase},
-                               {"patches_done", p.patches_done},
-                               {"patches_total", p.patches_total},
-                               {"objective", p.objective},
-                               {"eta_s", p.eta_s},
-                               {"queue_position", p.queue_position},
-                               {"message", p.message}}
-                              .dump()
-                              .c_str());
-    } else {
-      std::printf("%-40s %-10s %-16s %4d/%-4d %8.0f  %s\n", id.c_str(), service_state_name(p.state), p.phase.c_str(),
-                  p.patches_done, p.patches_total, p.eta_s, p.message.c_str());
-    }
-  }
+  print_job_header(a.json);
+  for (const auto& [id, p] : all)
+    print_job({id, service_state_name(p.state), p.phase, p.patches_done, p.patches_total, p.objective, p.eta_s,
+               p.queue_position, p.message},
+              a.json);
   return 0;
 }
 

@@ -43,7 +43,8 @@ target_link_libraries(sprayplan_cyclone_c PRIVATE sprayplan_cyclone_types PUBLIC
 target_include_directories(sprayplan_cyclone_c SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 
 add_executable(sprayplan-cyclone-client cyclone_client.cpp)
-target_include_directories(sprayplan-cyclone-client PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/embedded)
+target_include_directories(sprayplan-cyclone-client PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/embedded
+                           ${PROJECT_SOURCE_DIR}/coordinator)  # job_listing.h
 target_link_libraries(sprayplan-cyclone-client PRIVATE sprayplan_cyclone_c sprayplan::core sprayplan::warnings
                       CLI11::CLI11 nlohmann_json::nlohmann_json)
 set_target_properties(sprayplan-cyclone-client PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

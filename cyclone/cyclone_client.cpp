@@ -30,7 +30,8 @@
 #include <thread>
 #include <vector>
 
-#include "sprayplan.h"  // idlc's C types
+#include "job_listing.h"  // coordinator/: the same listing as `sprayplan jobs`
+#include "sprayplan.h"    // idlc's C types
 #include "sprayplan/cyclone_localhost_config.h"
 #include "sprayplan/error.h"
 #include "sprayplan/mesh_io.h"
@@ -115,7 +116,23 @@ class Session {
   }
   dds_entity_t participant() const { return participant_->h; }
 
+  /// A topic of the service's types by its name (e.g. "sprayplan/job_progress").
+  Entity topic(const dds_topic_descriptor_t* type, const std::string& name) const {
+    return Entity(dds_create_topic(participant(), type, name.c_str(), nullptr, nullptr), ("topic " + name).c_str());
+  }
+  /// A reader or writer of `t` with the plant-facing QoS (service_qos).
+  Entity reader(const Entity& t, const std::string& name) const { return endpoint(false, t, name); }
+  Entity writer(const Entity& t, const std::string& name) const { return endpoint(true, t, name); }
+
  private:
+  Entity endpoint(bool write, const Entity& t, const std::string& name) const {
+    dds_qos_t* q = service_qos();
+    const dds_entity_t e =
+        write ? dds_create_writer(participant(), t.h, q, nullptr) : dds_create_reader(participant(), t.h, q, nullptr);
+    dds_delete_qos(q);
+    return Entity(e, ((write ? "writer of " : "reader of ") + name).c_str());
+  }
+
   std::unique_ptr<Entity> domain_, participant_;  // declared in creation order: deleted in reverse
 };
 
@@ -196,20 +213,12 @@ int submit(const Args& a) {
   std::vector<double> target(mesh.vertex_target_mm.data(), mesh.vertex_target_mm.data() + mesh.vertex_target_mm.size());
 
   Session dds(a.domain, a.verbose);
-  Entity request_t(
-      dds_create_topic(dds.participant(), &sprayplan_dds_JobRequest_desc, "sprayplan/job_request", nullptr, nullptr),
-      "topic sprayplan/job_request");
-  Entity progress_t(
-      dds_create_topic(dds.participant(), &sprayplan_dds_JobProgress_desc, "sprayplan/job_progress", nullptr, nullptr),
-      "topic sprayplan/job_progress");
-  Entity result_t(
-      dds_create_topic(dds.participant(), &sprayplan_dds_JobResult_desc, "sprayplan/job_result", nullptr, nullptr),
-      "topic sprayplan/job_result");
-  dds_qos_t* q = service_qos();
-  Entity progress_r(dds_create_reader(dds.participant(), progress_t.h, q, nullptr), "reader of sprayplan/job_progress");
-  Entity result_r(dds_create_reader(dds.participant(), result_t.h, q, nullptr), "reader of sprayplan/job_result");
-  Entity request_w(dds_create_writer(dds.participant(), request_t.h, q, nullptr), "writer of sprayplan/job_request");
-  dds_delete_qos(q);
+  const Entity request_t = dds.topic(&sprayplan_dds_JobRequest_desc, "sprayplan/job_request");
+  const Entity progress_t = dds.topic(&sprayplan_dds_JobProgress_desc, "sprayplan/job_progress");
+  const Entity result_t = dds.topic(&sprayplan_dds_JobResult_desc, "sprayplan/job_result");
+  const Entity progress_r = dds.reader(progress_t, "sprayplan/job_progress");
+  const Entity result_r = dds.reader(result_t, "sprayplan/job_result");
+  const Entity request_w = dds.writer(request_t, "sprayplan/job_request");
 
   sprayplan_dds_JobRequest r{};
   r.job_id = const_cast<char*>(job_id.c_str());
@@ -314,12 +323,8 @@ int jobs(const Args& a) {
   check_domain(a.domain);
   if (!(a.wait_s >= 0)) throw usage_error("--wait must be >= 0");
   Session dds(a.domain, a.verbose);
-  Entity progress_t(
-      dds_create_topic(dds.participant(), &sprayplan_dds_JobProgress_desc, "sprayplan/job_progress", nullptr, nullptr),
-      "topic sprayplan/job_progress");
-  dds_qos_t* q = service_qos();
-  Entity progress_r(dds_create_reader(dds.participant(), progress_t.h, q, nullptr), "reader of sprayplan/job_progress");
-  dds_delete_qos(q);
+  const Entity progress_t = dds.topic(&sprayplan_dds_JobProgress_desc, "sprayplan/job_progress");
+  const Entity progress_r = dds.reader(progress_t, "sprayplan/job_progress");
   auto service_present = [&] {
     dds_subscription_matched_status_t m{};
     dds_get_subscription_matched_status(progress_r.h, &m);
@@ -348,25 +353,11 @@ int jobs(const Args& a) {
   if (a.verbose)
     std::fprintf(stderr, "sprayplan-cyclone-client: %zu job states, the last %.2f s after the match\n", all.size(),
                  std::chrono::duration<double>(last - matched).count());
-  if (!a.json) std::printf("%-40s %-10s %-16s %9s %8s  %s\n", "JOB", "STATE", "PHASE", "PATCHES", "ETA_S", "MESSAGE");
-  for (const auto& [id, p] : all) {
-    if (a.json) {
-      std::printf("%s\n", nlohmann::json{{"job_id", id},
-                                         {"state", state_name(p.state)},
-                                         {"phase", p.phase},
-                                         {"patches_done", p.patches_done},
-                                         {"patches_total", p.patches_total},
-                                         {"objective", p.objective},
-                                         {"eta_s", p.eta_s},
-                                         {"queue_position", p.queue_position},
-                                         {"message", p.message}}
-                              .dump()
-                              .c_str());
-    } else {
-      std::printf("%-40s %-10s %-16s %4u/%-4u %8.0f  %s\n", id.c_str(), state_name(p.state), p.phase.c_str(),
-                  p.patches_done, p.patches_total, p.eta_s, p.message.c_str());
-    }
-  }
+  cli::print_job_header(a.json);
+  for (const auto& [id, p] : all)
+    cli::print_job({id, state_name(p.state), p.phase, p.patches_done, p.patches_total, p.objective, p.eta_s,
+                    p.queue_position, p.message},
+                   a.json);
   return 0;
 }
 
@@ -375,16 +366,10 @@ int cancel(const Args& a) {
   check_domain(a.domain);
   if (!(a.timeout_s > 0)) throw usage_error("--timeout must be > 0");
   Session dds(a.domain, a.verbose);
-  Entity cancel_t(
-      dds_create_topic(dds.participant(), &sprayplan_dds_JobCancel_desc, "sprayplan/job_cancel", nullptr, nullptr),
-      "topic sprayplan/job_cancel");
-  Entity progress_t(
-      dds_create_topic(dds.participant(), &sprayplan_dds_JobProgress_desc, "sprayplan/job_progress", nullptr, nullptr),
-      "topic sprayplan/job_progress");
-  dds_qos_t* q = service_qos();
-  Entity progress_r(dds_create_reader(dds.participant(), progress_t.h, q, nullptr), "reader of sprayplan/job_progress");
-  Entity cancel_w(dds_create_writer(dds.participant(), cancel_t.h, q, nullptr), "writer of sprayplan/job_cancel");
-  dds_delete_qos(q);
+  const Entity cancel_t = dds.topic(&sprayplan_dds_JobCancel_desc, "sprayplan/job_cancel");
+  const Entity progress_t = dds.topic(&sprayplan_dds_JobProgress_desc, "sprayplan/job_progress");
+  const Entity progress_r = dds.reader(progress_t, "sprayplan/job_progress");
+  const Entity cancel_w = dds.writer(cancel_t, "sprayplan/job_cancel");
   sprayplan_dds_JobCancel c{};
   c.job_id = const_cast<char*>(a.job_id.c_str());
   c.protocol_version = kServiceProtocolVersion;
