@@ -1,5 +1,6 @@
-// The pair kernel alone (issue 11 item 1): the objective with its gradient, the thickness alone
-// and the Gauss–Newton diagonal, on the B-pillar's finest level (about 18,000 samples, 15,000
+// The pair kernel alone (issue 11 item 1): the objective with its gradient, the thickness alone,
+// the Gauss–Newton diagonal, the linearisation (Z, gradient and the pairs' f and ∂f/∂d kept) and
+// one Gauss–Newton product over the kept pairs, on the B-pillar's finest level (about 18,000 samples, 15,000
 // guns) at the solver's pairs, in ns per pair evaluation for each thread count asked. Prints Z
 // and the gradient's norm per thread count as well: they must agree to the last bit. "cores used":
 // the process's CPU time over wall time while measuring Z and gradient (a busy neighbour, or
@@ -103,8 +104,8 @@ int main(int argc, char** argv) {
               static_cast<double>(pairs.size()) / static_cast<double>(samples.size()));
   std::printf(
       "| threads | Z and gradient (ns/pair) | thickness (ns/pair) | GN diagonal (ns/pair) | cores used | Z | |grad| "
-      "|\n");
-  std::printf("|---|---|---|---|---|---|---|\n");
+      "| linearise (ns/pair) | GN product (ns/pair) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
   std::stringstream list(threads);
   for (std::string item; std::getline(list, item, ',');) {
     const int nt = std::atoi(item.c_str());
@@ -114,9 +115,12 @@ int main(int argc, char** argv) {
     const Figure grad = ns_per_pair([&] { obj.evaluate(d, t, &gd, &gt); }, p, seconds);
     const Figure thick = ns_per_pair([&] { (void)obj.thickness(d, t); }, p, seconds);
     const Figure diag = ns_per_pair([&] { obj.curvature_diagonal(d, t, hd, ht); }, p, seconds);
+    const Figure lin = ns_per_pair([&] { obj.linearise(d, t, gd, gt); }, p, seconds);
+    const Eigen::VectorXd vd = d / 48.75, vt = t;
+    const Figure prod = ns_per_pair([&] { obj.gauss_newton_product(vd, vt, hd, ht); }, p, seconds);
     const Objective::Terms z = obj.evaluate(d, t, &gd, &gt);
-    std::printf("| %d | %.2f | %.2f | %.2f | %.2f | %.17g | %.17g |\n", nt, grad.ns, thick.ns, diag.ns, grad.cores, z.z,
-                std::sqrt(gd.squaredNorm() + gt.squaredNorm()));
+    std::printf("| %d | %.2f | %.2f | %.2f | %.2f | %.17g | %.17g | %.2f | %.2f |\n", nt, grad.ns, thick.ns, diag.ns,
+                grad.cores, z.z, std::sqrt(gd.squaredNorm() + gt.squaredNorm()), lin.ns, prod.ns);
     std::fflush(stdout);
   }
   return 0;

@@ -1,7 +1,7 @@
-// Solver comparison (issue 3): on every basic shape and the B-pillar, the reference (L-BFGS-B on
-// the hierarchy run to convergence), the default L-BFGS-B, and the paper's descent (SPEC §4
-// defaults). Plain least squares (no weighted rounds), so that the objectives compare. Prints a
-// markdown table; with an argument, also writes it as CSV there.
+// Solver comparison (issues 3 and 11): on every basic shape and the B-pillar, the reference
+// (L-BFGS-B on the hierarchy run to convergence), the default Gauss–Newton, L-BFGS-B, and the
+// paper's descent (SPEC §4 defaults). Plain least squares (no weighted rounds), so that the objectives compare. Prints
+// a markdown table; with an argument, also writes it as CSV there.
 //
 //   build/bench/bench_solvers [OUT.csv] [--shapes plane,saddle,...]
 #include <chrono>
@@ -74,10 +74,12 @@ int main(int argc, char** argv) {
   for (std::string name; std::getline(list, name, ',');) {
     const Mesh mesh = generate_shape(*parse_shape(name));
     const Run ref = run(mesh, SolverKind::kLbfgsb, 20000, 1e-10, 0);
+    const Run gn = run(mesh, SolverKind::kGaussNewton, -1, -1, ref.z);
     const Run lbfgsb = run(mesh, SolverKind::kLbfgsb, -1, -1, ref.z);
     const Run descent = run(mesh, SolverKind::kDescent, -1, -1, ref.z);
     for (const auto& [label, r] : {std::pair<const char*, const Run&>{"reference (L-BFGS-B, converged)", ref},
-                                   {"lbfgsb (default)", lbfgsb},
+                                   {"gauss-newton (default)", gn},
+                                   {"lbfgsb", lbfgsb},
                                    {"descent (paper, SPEC §4)", descent}}) {
       const std::string ttr = r.time_to_ref >= 0 ? std::to_string(r.time_to_ref).substr(0, 6) : "never";
       std::printf("| %s | %s | %.4e | %.3f | %s | %s | %.1f | %s | %.3f / %.3f |\n", name.c_str(), label, r.z,

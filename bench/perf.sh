@@ -55,7 +55,8 @@ plan_row() {  # $1 label, $2 threads, $3 dir, then the environment
   local label=$1 threads=$2 dir=$3
   shift 3
   local wall
-  wall=$(timed env "$@" "$bin" plan "$out/bpillar.ply" -o "$out/$dir" --threads "$threads" -q)
+  # shellcheck disable=SC2086  # plan_extra: words for the command line
+  wall=$(timed env "$@" "$bin" plan "$out/bpillar.ply" -o "$out/$dir" --threads "$threads" -q ${plan_extra:-})
   /usr/bin/python3 - "$out/$dir/report.json" "$label" "$threads" "$wall" "$(load)" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
@@ -65,16 +66,18 @@ levels = "+".join(f"{l['seconds']:.2f}" for l in s["levels"])
 wls = "+".join(f"{w['solve']['seconds']:.2f}" for w in s["wls_rounds"] if w["round"] > 0) or "0"
 opt = t.get("optimisation", 0)
 evals = s["pair_evaluations"]
+passes = s.get("jacobian_pair_passes", 0)
 dense = r["stats"]["dense"]["interior"]
-print(f"| {sys.argv[2]} | {sys.argv[3]} | {float(sys.argv[4]):.2f} | {evals / 1e6:.1f} M | {opt:.2f} | {1e9 * opt / evals:.1f} | "
+print(f"| {sys.argv[2]} | {sys.argv[3]} | {float(sys.argv[4]):.2f} | {evals / 1e6:.1f} M | {passes / 1e6:.0f} M | {opt:.2f} | {1e9 * opt / evals:.1f} | "
       f"{levels} | {wls} | {t.get('visibility', 0) + t.get('final visibility and simulation', 0):.2f} | "
       f"{t.get('dense evaluation', 0):.2f} | {100 * dense['mean_abs_rel_error']:.3f} / {100 * dense['max_abs_rel_error']:.2f} | {sys.argv[5]} |")
 PY
 }
-echo "| run | threads | wall (s) | pair evaluations | optimisation (s) | ns per pair (optimisation / evaluations) | levels (s) | weighted rounds (s) | visibility (s) | dense evaluation (s) | dense interior mean / max (%) | load |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| run | threads | wall (s) | pair evaluations | Gauss–Newton product pair passes | optimisation (s) | ns per pair (optimisation / evaluations) | levels (s) | weighted rounds (s) | visibility (s) | dense evaluation (s) | dense interior mean / max (%) | load |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 plan_row "alone" 1 plan-1
 plan_row "alone" 2 plan-2
+plan_extra="--solver lbfgsb" plan_row "alone, L-BFGS-B levels (the default before Gauss–Newton)" 2 plan-2-lbfgsb
 busy_start
 plan_row "beside a busy process" 1 busy-1
 plan_row "beside a busy process" 2 busy-2

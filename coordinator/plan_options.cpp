@@ -102,9 +102,24 @@ void add_solver_options(CLI::App& app, PlanArguments& a) {
   app.add_option("--levels", p.levels, "hierarchy levels (spacing × √2 per coarser level)")->capture_default_str();
   app.add_option("--cd", p.cd, "distance smoothness weight c_d (C_d = c_d / gap_mean)")->capture_default_str();
   app.add_option("--ct", p.ct, "time smoothness weight c_t (C_t = c_t / gap_mean)")->capture_default_str();
-  app.add_option("--solver", a.solver, "lbfgsb (quasi-Newton with bounds), descent (the paper's), none (initial cover)")
+  app.add_option(
+         "--solver", a.solver,
+         "lbfgsb (quasi-Newton with bounds), gauss-newton (Gauss-Newton steps by conjugate gradients), descent (the "
+         "paper's), none (initial cover)")
       ->capture_default_str();
-  app.add_option("--max-iterations", p.max_iterations, "iteration limit per solve (default: descent 500, lbfgsb 200)");
+  app.add_option("--max-iterations", p.max_iterations,
+                 "iteration limit per solve (default: descent 500, lbfgsb 200, gauss-newton 20)");
+  app.add_option("--coarse-iterations", p.coarse_max_iterations,
+                 "iteration limit of the levels coarser than the finest (default: gauss-newton 5, the others "
+                 "--max-iterations)");
+  app.add_option("--wls-solver", a.wls_solver,
+                 "minimiser of the weighted rounds: lbfgsb, gauss-newton, descent (default: lbfgsb after gauss-newton, "
+                 "else --solver)");
+  app.add_option("--cg-iterations", p.cg_max_iterations, "gauss-newton: conjugate gradients per step, at most")
+      ->capture_default_str();
+  app.add_option("--cg-tolerance", p.cg_tolerance,
+                 "gauss-newton: relative residual that ends a step's conjugate gradients")
+      ->capture_default_str();
   app.add_option("--wls-rounds", p.wls_rounds, "weighted least squares rounds on the finest level")
       ->capture_default_str();
   app.add_option("--wls-iterations", p.wls_max_iterations, "iteration limit per weighted round")->capture_default_str();
@@ -134,8 +149,14 @@ void finalise(PlanArguments& a) {
   if (a.workers < 0) throw usage_error("--workers must be >= 1, got " + std::to_string(a.workers));
   if (a.patches < 0) throw usage_error("--patches must be >= 1, got " + std::to_string(a.patches));
   const auto kind = parse_solver(a.solver);
-  if (!kind) throw usage_error("--solver must be lbfgsb, descent or none, got '" + a.solver + "'");
+  if (!kind) throw usage_error("--solver must be lbfgsb, gauss-newton, descent or none, got '" + a.solver + "'");
   a.plan.solver = *kind;
+  if (!a.wls_solver.empty()) {
+    const auto rounds = parse_solver(a.wls_solver);
+    if (!rounds || *rounds == SolverKind::kNone)
+      throw usage_error("--wls-solver must be lbfgsb, gauss-newton or descent, got '" + a.wls_solver + "'");
+    a.plan.wls_solver = *rounds;
+  }
   if (a.threads < 0 || a.threads > max_threads())
     throw usage_error("--threads must lie in [0, " + std::to_string(max_threads()) +
                       "] (0: all cores; at most 4 per hardware thread), got " + std::to_string(a.threads));

@@ -109,7 +109,7 @@ ParsedRequest parse_request(const JobRequest& r) {
   apply_json_options(app, r.options_json.empty() ? std::string("{}") : r.options_json, "options_json");
   finalise(p.args);
   if (p.args.plan.solver == SolverKind::kNone)
-    throw usage_error("a service job needs a solver (lbfgsb or descent), not none");
+    throw usage_error("a service job needs a solver (lbfgsb, gauss-newton or descent), not none");
   if (r.workpiece.has_mask()) throw usage_error("masks are not supported in distributed runs yet");
   dist::CoordinatorOptions co;
   co.patches = std::max(1, p.args.patches);

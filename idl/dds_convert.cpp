@@ -75,6 +75,11 @@ d::JobDescription to_dds(const JobDescription& m) {
   t.wls_rounds(s.wls_rounds);
   t.wls_max_iterations(s.wls_max_iterations);
   t.correction_iterations(s.correction_iterations);
+  t.coarse_max_iterations(s.coarse_max_iterations);
+  t.wls_solver(s.wls_solver);
+  t.wls_relative_decrease(s.wls_relative_decrease);
+  t.cg_max_iterations(s.cg_max_iterations);
+  t.cg_tolerance(s.cg_tolerance);
   t.visibility(s.visibility);
   o.patches(m.patches);
   return o;
@@ -207,6 +212,11 @@ bool from_dds(const d::JobDescription& in, JobDescription* out, std::string* why
   s.wls_rounds = t.wls_rounds();
   s.wls_max_iterations = t.wls_max_iterations();
   s.correction_iterations = t.correction_iterations();
+  s.coarse_max_iterations = t.coarse_max_iterations();
+  s.wls_solver = t.wls_solver();
+  s.wls_relative_decrease = t.wls_relative_decrease();
+  s.cg_max_iterations = t.cg_max_iterations();
+  s.cg_tolerance = t.cg_tolerance();
   s.visibility = t.visibility();
   m.patches = in.patches();
   if (!validate(m, why)) return false;

@@ -109,7 +109,10 @@ class Meddler final : public CoordinatorTransport {
 };
 
 TEST(Distribution, OnePatchIsTheLocalRun) {
-  const PlanOptions o = small_options();
+  PlanOptions o = small_options();
+  // Patch solves keep the weighted rounds by the paper's rule (docs/solvers.md): the local run
+  // must too, or the two keep different rounds as soon as the judge set and the samples disagree.
+  o.wls_judge_factor = 0;
   const PlanResult local = plan(small_plane(), o);
   CoordinatorOptions co;
   co.patches = 1;

@@ -25,6 +25,9 @@ TEST(Masks, DoorSkinPocketStaysBareAndTheRestIsCoated) {
   PlanOptions o = quick_options();
   o.mask.tolerance_um = 20;
   const PlanResult r = plan(door, o);
+  // Asked for Gauss–Newton (the default), a masked plan is solved by L-BFGS-B (planner.cpp).
+  ASSERT_EQ(o.solver, SolverKind::kGaussNewton);
+  EXPECT_EQ(r.options.solver, SolverKind::kLbfgsb);
   const EvaluatedPoints& s = r.samples;
   ASSERT_GT(s.mask.points, 100);
   // The pocket: below the tolerance everywhere, far below on average.

@@ -346,5 +346,111 @@ TEST(Objective, SameBitsForAnyThreadCount) {
   }
 }
 
+// The Gauss–Newton matrix against its definition: Z is quadratic in t, so H's t-block is Z's
+// Hessian there (central differences of the gradient are exact up to rounding); and
+// uᵀHv = (2/(M S_mean²)) Σ_i w_i (J u)_i (J v)_i + the smoothness terms' uᵀHv, with J u taken by
+// central differences of the thickness.
+TEST(Objective, GaussNewtonProductsMatchTheirDefinition) {
+  const Problem p = make_problem(test::grid_plane(50, 50, 5), 5, 9, 71);
+  const Index n = static_cast<Index>(p.base.rows()), m = p.samples.size();
+  Random rng(7);
+  Eigen::VectorXd d(n), t(n), S(m), w(m), ud(n), ut(n), vd(n), vt(n);
+  for (Index j = 0; j < n; ++j) {
+    d[j] = 35 + 27 * rng.uniform(), t[j] = 0.1 + 0.5 * rng.uniform();
+    ud[j] = rng.uniform() - 0.5, ut[j] = 0.01 * (rng.uniform() - 0.5);
+    vd[j] = rng.uniform() - 0.5, vt[j] = 0.01 * (rng.uniform() - 0.5);
+  }
+  for (Index i = 0; i < m; ++i) S[i] = 0.8 + 0.4 * rng.uniform(), w[i] = 0.5 + rng.uniform();
+  ObjectiveOptions in_double;
+  in_double.single_precision = false;
+  Objective obj(p.model, p.samples.position, p.samples.normal, S, p.base, p.dir, p.pairs, in_double);
+  obj.set_weights(w);
+  obj.hold_means(d, t);
+  Eigen::VectorXd gd, gt, hd, ht;
+  const Objective::Terms z = obj.linearise(d, t, gd, gt);
+  Eigen::VectorXd gd0, gt0;
+  EXPECT_EQ(z.z, obj.evaluate(d, t, &gd0, &gt0).z);
+  EXPECT_EQ((gd - gd0).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((gt - gt0).cwiseAbs().maxCoeff(), 0.0);
+
+  // The t-block, smoothness included.
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
+  obj.gauss_newton_product(zero, vt, hd, ht);
+  const double h = 1e-3;
+  Eigen::VectorXd gdp, gtp, gdm, gtm;
+  obj.evaluate(d, t + h * vt, &gdp, &gtp);
+  obj.evaluate(d, t - h * vt, &gdm, &gtm);
+  const Eigen::VectorXd fd_t = (gtp - gtm) / (2 * h);
+  EXPECT_LT((ht - fd_t).cwiseAbs().maxCoeff(), 1e-7 * fd_t.cwiseAbs().maxCoeff());
+  EXPECT_GT(fd_t.cwiseAbs().maxCoeff(), 0.0);
+
+  // uᵀHv with both blocks.
+  ObjectiveOptions no_smoothing = in_double;
+  no_smoothing.cd = no_smoothing.ct = 0;
+  Objective data(p.model, p.samples.position, p.samples.normal, S, p.base, p.dir, p.pairs, no_smoothing);
+  data.set_weights(w);
+  data.hold_means(d, t);
+  data.linearise(d, t, gd, gt);
+  data.gauss_newton_product(vd, vt, hd, ht);
+  const double uhv = ud.dot(hd) + ut.dot(ht);
+  const double e = 1e-4;
+  const Eigen::VectorXd ju =
+      (data.thickness(d + e * ud, t + e * ut) - data.thickness(d - e * ud, t - e * ut)) / (2 * e);
+  const Eigen::VectorXd jv =
+      (data.thickness(d + e * vd, t + e * vt) - data.thickness(d - e * vd, t - e * vt)) / (2 * e);
+  const double s_mean = S.mean();
+  const double expected = 2.0 / (m * s_mean * s_mean) * (w.array() * ju.array() * jv.array()).sum();
+  EXPECT_NEAR(uhv, expected, 1e-5 * std::abs(expected));
+  // Symmetric.
+  Eigen::VectorXd hud, hut;
+  data.gauss_newton_product(ud, ut, hud, hut);
+  EXPECT_NEAR(vd.dot(hud) + vt.dot(hut), uhv, 1e-12 * std::abs(uhv));
+
+  // The diagonal is what curvature_diagonal gives (up to the kept pairs' float) and what the
+  // products give on unit vectors.
+  Eigen::VectorXd dd, dt, cd, ct;
+  obj.linearise(d, t, gd, gt);
+  obj.gauss_newton_diagonal(dd, dt);
+  obj.curvature_diagonal(d, t, cd, ct);
+  EXPECT_LT((dd - cd).cwiseAbs().maxCoeff(), 1e-6 * cd.cwiseAbs().maxCoeff());
+  EXPECT_LT((dt - ct).cwiseAbs().maxCoeff(), 1e-6 * ct.cwiseAbs().maxCoeff());
+  for (Index j : {Index{0}, n / 2, n - 1}) {
+    Eigen::VectorXd unit = zero;
+    unit[j] = 1;
+    obj.gauss_newton_product(unit, zero, hd, ht);
+    EXPECT_NEAR(hd[j], dd[j], 1e-9 * std::abs(dd[j])) << j;
+    obj.gauss_newton_product(zero, unit, hd, ht);
+    EXPECT_NEAR(ht[j], dt[j], 1e-9 * std::abs(dt[j])) << j;
+  }
+  EXPECT_GT(obj.jacobian_pair_passes(), 0);
+}
+
+TEST(Objective, GaussNewtonProductSameBitsForAnyThreadCount) {
+  const Problem p = make_problem(test::grid_plane(200, 160, 5), 4, 6, 61);
+  const Index n = static_cast<Index>(p.base.rows());
+  Random rng(8);
+  Eigen::VectorXd d(n), t(n), vd(n), vt(n);
+  for (Index j = 0; j < n; ++j)
+    d[j] = 33 + 31 * rng.uniform(), t[j] = 0.1 + 0.5 * rng.uniform(), vd[j] = rng.uniform(), vt[j] = rng.uniform();
+  Objective obj(p.model, p.samples.position, p.samples.normal, Eigen::VectorXd::Ones(p.samples.size()), p.base, p.dir,
+                p.pairs, ObjectiveOptions{});
+  ASSERT_GT(obj.kernel_blocks(), 4);
+  obj.hold_means(d, t);
+  const int before = omp_get_max_threads();
+  std::vector<Eigen::VectorXd> hds, hts;
+  for (int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    Eigen::VectorXd gd, gt, hd, ht;
+    obj.linearise(d, t, gd, gt);
+    obj.gauss_newton_product(vd, vt, hd, ht);
+    hds.push_back(hd), hts.push_back(ht);
+  }
+  omp_set_num_threads(before);
+  for (size_t k = 1; k < hds.size(); ++k) {
+    EXPECT_EQ((hds[k] - hds[0]).cwiseAbs().maxCoeff(), 0.0);
+    EXPECT_EQ((hts[k] - hts[0]).cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+
 }  // namespace
 }  // namespace sprayplan

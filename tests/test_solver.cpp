@@ -134,7 +134,71 @@ TEST(Lbfgsb, ConvergedPointHasASmallProjectedGradient) {
   EXPECT_LT(sum.final.z, 0.5 * sum.initial.z);
 }
 
+// Gauss–Newton reaches L-BFGS-B's converged objective (the reference) within a few iterations
+// and a small fraction of its evaluations, inside the bounds, and with a small projected gradient.
+TEST(GaussNewton, ReachesTheConvergedObjectiveInFewEvaluations) {
+  const test::SmallProblem p = test::small_plane(60, 4, 6);
+  Objective obj = test::make_objective(p);
+  Start ref = paper_start(obj), gn = ref;
+  SolverOptions opt;
+  opt.kind = SolverKind::kLbfgsb;
+  opt.max_iterations = 5000;
+  opt.relative_decrease = 1e-12;
+  const SolverSummary reference = minimise(obj, ref.d, ref.t, Bounds{}, opt);
+  opt.kind = SolverKind::kGaussNewton;
+  opt.max_iterations = 50;
+  opt.relative_decrease = 1e-6;
+  std::vector<double> seen;
+  opt.callback = [&](const IterationRecord& r) {
+    seen.push_back(r.terms.z);
+    return true;
+  };
+  obj.hold_means(paper_start(obj).d, paper_start(obj).t);
+  const SolverSummary sum = minimise(obj, gn.d, gn.t, Bounds{}, opt);
+  // Both hold the means of the same start, so their Z compare.
+  EXPECT_LT(sum.final.z, reference.final.z * (1 + 2e-3)) << sum.brief() << " / " << reference.brief();
+  EXPECT_LT(sum.evaluations * 5, reference.evaluations) << sum.brief() << " / " << reference.brief();
+  EXPECT_GT(sum.products, 0);
+  EXPECT_GE(gn.d.minCoeff(), 32.5);
+  EXPECT_LE(gn.d.maxCoeff(), 65.0);
+  EXPECT_GE(gn.t.minCoeff(), 0.0);
+  ASSERT_EQ(seen.size(), static_cast<size_t>(sum.iterations));
+  for (size_t k = 1; k < seen.size(); ++k) EXPECT_LT(seen[k], seen[k - 1]);
+  EXPECT_DOUBLE_EQ(sum.final.z, obj.evaluate(gn.d, gn.t).z);
+  EXPECT_TRUE(sum.termination == Termination::kConverged || sum.termination == Termination::kStalled)
+      << termination_name(sum.termination);
+}
+
+TEST(GaussNewton, TimeBlockAloneIsSolvedInOneStepAndHonoursUpperBounds) {
+  // Z is quadratic in t: with the distances held, one exact step (enough CG iterations) lands on
+  // the minimum, so the second iteration has nothing left to gain.
+  const test::SmallProblem p = test::small_plane(50, 5, 8);
+  Objective obj = test::make_objective(p);
+  Start s = paper_start(obj);
+  const Eigen::VectorXd d0 = s.d;
+  SolverOptions opt;
+  opt.kind = SolverKind::kGaussNewton;
+  opt.move_distance = false;
+  opt.cg_max_iterations = 500;
+  opt.cg_tolerance = 1e-10;
+  opt.damping = 0;
+  opt.relative_decrease = 1e-9;
+  Bounds b;
+  b.t_max = Eigen::VectorXd::Constant(obj.num_guns(), 1e9);
+  const SolverSummary free = minimise(obj, s.d, s.t, b, opt);
+  EXPECT_EQ(s.d, d0);
+  EXPECT_LE(free.iterations, 3) << free.brief();
+  Start c = paper_start(obj);
+  b.t_max = Eigen::VectorXd::Constant(obj.num_guns(), 0.9 * c.t[0]);
+  c.t = c.t.cwiseMin(b.t_max);
+  minimise(obj, c.d, c.t, b, opt);
+  EXPECT_LE((c.t - b.t_max).maxCoeff(), 0.0);
+  EXPECT_GE(c.t.minCoeff(), 0.0);
+}
+
 TEST(Solver, NamesAndOptions) {
+  EXPECT_EQ(parse_solver("gauss-newton"), SolverKind::kGaussNewton);
+  EXPECT_EQ(solver_name(SolverKind::kGaussNewton), "gauss-newton");
   EXPECT_EQ(parse_solver("lbfgsb"), SolverKind::kLbfgsb);
   EXPECT_EQ(parse_solver("descent"), SolverKind::kDescent);
   EXPECT_EQ(parse_solver("none"), SolverKind::kNone);
@@ -145,6 +209,10 @@ TEST(Solver, NamesAndOptions) {
   bad.window = 0;
   EXPECT_FALSE(bad.validate(&why));
   EXPECT_NE(why.find("window"), std::string::npos);
+  SolverOptions bad_cg;
+  bad_cg.cg_tolerance = 1;
+  EXPECT_FALSE(bad_cg.validate(&why));
+  EXPECT_NE(why.find("cg_tolerance"), std::string::npos);
 }
 
 }  // namespace

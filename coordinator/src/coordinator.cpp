@@ -50,6 +50,11 @@ SolveSettings settings_of(const PlanOptions& o, const DepositionModel& m) {
   s.wls_rounds = h.wls_rounds;
   s.wls_max_iterations = h.wls_max_iterations;
   s.correction_iterations = h.correction_iterations;
+  s.coarse_max_iterations = h.coarse_max_iterations;
+  s.wls_solver = std::string(solver_name(h.wls_solver));
+  s.wls_relative_decrease = h.wls_relative_decrease;
+  s.cg_max_iterations = h.solver.cg_max_iterations;
+  s.cg_tolerance = h.solver.cg_tolerance;
   s.visibility = o.visibility;
   return s;
 }
@@ -84,14 +89,15 @@ bool CoordinatorOptions::validate(std::string* error) const {
 Coordinator::Coordinator(CoordinatorTransport& transport, CoordinatorOptions options)
     : transport_(transport), options_(std::move(options)) {}
 
-PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
+PlanResult Coordinator::run(Mesh mesh, const PlanOptions& requested, const ProgressFn& progress) {
   std::string why;
   if (!options_.validate(&why)) throw usage_error("invalid coordinator options: " + why);
-  if (o.solver == SolverKind::kNone)
-    throw usage_error("a distributed run needs a solver (lbfgsb or descent), not none");
+  if (requested.solver == SolverKind::kNone)
+    throw usage_error("a distributed run needs a solver (gauss-newton, lbfgsb or descent), not none");
   const auto t_start = Clock::now();
-  PlanSetup setup = prepare_plan(std::move(mesh), o, progress);
+  PlanSetup setup = prepare_plan(std::move(mesh), requested, progress);
   PlanResult& r = setup.result;
+  const PlanOptions& o = r.options;  // as the plan resolved them (the solver of a masked plan)
   DistributionReport& dr = r.distribution;
   dr.transport = options_.transport_name;
   dr.patches = options_.patches;
@@ -297,7 +303,11 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& o, const ProgressFn& p
     Objective obj(*r.model, r.samples.points.position, r.samples.points.normal, r.samples.target_mm, finest.base,
                   finest.direction, pairs, oo);
     obj.set_weights(w / w.mean());
-    SolverOptions so = o.hierarchy().solver;
+    // The reconciliation is a few iterations from a good start over all guns: the rounds'
+    // minimiser (L-BFGS-B after Gauss–Newton levels), whose iteration costs one evaluation.
+    const HierarchyOptions gh = o.hierarchy();
+    SolverOptions so = gh.solver;
+    if (so.kind != gh.wls_solver) so.kind = gh.wls_solver, so.relative_decrease = gh.wls_relative_decrease;
     so.max_iterations = options_.global_iterations;
     so.callback = [&](const IterationRecord& rec) {
       if (progress) progress({"global descent", nlev - 1, nlev, 0, rec.iteration, rec.terms.z, 0});

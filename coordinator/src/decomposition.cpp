@@ -89,6 +89,7 @@ Decomposition decompose(PlanSetup& setup, const SampleIndex& index, const PlanOp
     notice(progress, "coarse level");
     HierarchyOptions h = o.hierarchy();
     h.wls_rounds = 0;
+    h.solver.max_iterations = h.coarse_max_iterations;  // a coarse level, alone in this call
     const VisibilityFn visibility = [&](const GunLevel& level, const Eigen::VectorXd& d, VisibilitySummary* sum) {
       return compute_visibility(index, level.base, level.direction, d, vis, *setup.backend, sum, level.interval);
     };
@@ -310,14 +311,17 @@ std::uint64_t content_hash(const JobDescription& job, const std::vector<PatchTas
   h.mat(job.workpiece.vertices);
   h.mat(job.workpiece.faces);
   const SolveSettings& s = job.settings;
-  for (double v : {s.distance_min_mm, s.distance_max_mm, s.opening_angle_deg, s.flow_rate_mm3_per_s, s.cd, s.ct,
-                   s.neighbour_angle_deg, s.reach_min_fraction, s.relative_decrease})
+  for (double v :
+       {s.distance_min_mm, s.distance_max_mm, s.opening_angle_deg, s.flow_rate_mm3_per_s, s.cd, s.ct,
+        s.neighbour_angle_deg, s.reach_min_fraction, s.relative_decrease, s.wls_relative_decrease, s.cg_tolerance})
     h.value(v);
+  h.text(s.wls_solver);
   h.vec(s.profile_h_per_sr);
   h.vec(s.efficiency_zeta);
   h.text(s.solver);
   h.text(s.visibility);
-  for (std::int32_t v : {s.max_iterations, s.wls_rounds, s.wls_max_iterations, s.correction_iterations, job.patches})
+  for (std::int32_t v : {s.max_iterations, s.wls_rounds, s.wls_max_iterations, s.correction_iterations,
+                         s.coarse_max_iterations, s.cg_max_iterations, job.patches})
     h.value(v);
   for (const PatchTask& t : tasks) {
     h.value(t.patch_id);

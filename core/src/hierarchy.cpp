@@ -108,6 +108,7 @@ WlsOutcome weighted_rounds(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& 
     obj.set_weights(w);
     SolverOptions so = opt.solver;
     so.max_iterations = opt.wls_max_iterations;
+    if (so.kind != opt.wls_solver) so.kind = opt.wls_solver, so.relative_decrease = opt.wls_relative_decrease;
     so.callback = [&](const IterationRecord& r) { return report ? report(round, r) : true; };
     WlsRound wr;
     wr.round = round;
@@ -229,6 +230,8 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     }
     if (solving) {
       SolverOptions so = opt.solver;
+      // A coarse level only starts the next: it need not be solved further than that can use.
+      if (l < nlev - 1 && opt.coarse_max_iterations >= 0) so.max_iterations = opt.coarse_max_iterations;
       so.callback = [&](const IterationRecord& r) { return report("level", 0, r); };
       rep.solve = minimise(obj, d, t, bounds, so);
     } else {
@@ -267,6 +270,7 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
       result.weights = std::move(w.weights);
     }
     result.pair_evaluations += obj.pair_evaluations();
+    result.jacobian_pair_passes += obj.jacobian_pair_passes();
     rep.seconds = seconds_since(t0);
     result.levels.push_back(rep);
     prev_base = &level.base;

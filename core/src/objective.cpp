@@ -422,6 +422,11 @@ void Objective::pass_blocks(Pass mode, const Eigen::VectorXd& d, const Eigen::Ve
                                   static_cast<Real>(g_scale_),
                                   static_cast<Real>(tan_gamma_)};
       pair_kernel(args, b.pair_end - pb, f.data(), deriv ? fp.data() : nullptr);
+      if (mode == Pass::kLinearise) {
+        float* __restrict out = lin_.data() + 2 * pb;
+        for (std::int64_t k = 0; k < b.pair_end - pb; ++k)
+          out[2 * k] = static_cast<float>(f[k]), out[2 * k + 1] = static_cast<float>(fp[k]);
+      }
       double* __restrict st = slot_t_.data() + b.gun_begin;
       double* __restrict sd = slot_d_.data() + b.gun_begin;
       std::int32_t* __restrict sn = slot_n_.data() + b.gun_begin;
@@ -446,7 +451,7 @@ void Objective::pass_blocks(Pass mode, const Eigen::VectorXd& d, const Eigen::Ve
         for (; k < k1; ++k) s0 += static_cast<double>(f[k]) * tl[lg[k]];
         const double ai = background_[i] + q * ((s0 + s1) + (s2 + s3));
         a[i] = ai;
-        if (mode == Pass::kGradient) {
+        if (mode == Pass::kGradient || mode == Pass::kLinearise) {
           const double r = scale * effective_[i] * (ai - target_[i]);
           for (k = k0; k < k1; ++k) {
             st[lg[k]] += r * static_cast<double>(f[k]);
@@ -489,6 +494,10 @@ void Objective::pass(Pass mode, const Eigen::VectorXd& d, const Eigen::VectorXd&
                      std::vector<Index>* m_k) const {
   a.resize(num_samples());
   const bool count = m_k && mode == Pass::kGradient;
+  if (mode == Pass::kLinearise) {
+    lin_.resize(2 * static_cast<size_t>(pairs_.size()));
+    lin_t_ = t;
+  }
   if (count) m_k->assign(static_cast<size_t>(num_guns()), 0);
   if (single_)
     pass_blocks<float>(mode, d, t, a, count ? m_k->data() : nullptr);
@@ -517,6 +526,171 @@ Objective::Terms Objective::evaluate(const Eigen::VectorXd& d, const Eigen::Vect
   return terms;
 }
 
+Objective::Terms Objective::linearise(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& gd,
+                                      Eigen::VectorXd& gt) const {
+  Eigen::VectorXd& a = last_a_;
+  pass(Pass::kLinearise, d, t, a, nullptr);
+  Terms terms;
+  terms.ze = data_term(a);
+  const Index n = num_guns();
+  gd.resize(n);
+  gt.resize(n);
+  for (Index j = 0; j < n; ++j) {
+    gt[j] = gun_t_[j];
+    gd[j] = gun_d_[j] * t[j];
+  }
+  terms.z = terms.ze + smoothness(d, t, &gd, &gt, &terms.zd, &terms.zt);
+  return terms;
+}
+
+void Objective::jacobian_pass(Product mode, const Eigen::VectorXd& vd, const Eigen::VectorXd& vt) const {
+  const Index nblocks = static_cast<Index>(blocks_.size());
+  const bool multiply = mode == Product::kMultiply;
+  slot_v_.resize(2 * block_gun_.size());
+  // Interleaved: a pair reads its (f, ∂f) in one load, its gun's (v_t, t·v_d) and its slot's two
+  // sums in one line each. The guns of one sample are distinct, so its scatter has no conflicts.
+#pragma omp parallel
+  {
+    std::vector<double> vl;
+#pragma omp for schedule(dynamic, 1)
+    for (Index bi = 0; bi < nblocks; ++bi) {
+      const Block& b = blocks_[static_cast<size_t>(bi)];
+      const std::int64_t ng = b.gun_end - b.gun_begin, pb = b.pair_begin;
+      double* __restrict sv = slot_v_.data() + 2 * b.gun_begin;
+      std::fill(sv, sv + 2 * ng, 0.0);
+      if (multiply) {
+        vl.resize(2 * static_cast<size_t>(ng));
+        for (std::int64_t l = 0; l < ng; ++l) {
+          const Index j = block_gun_[static_cast<size_t>(b.gun_begin + l)];
+          vl[2 * l] = vt[j];
+          vl[2 * l + 1] = vd[j] * lin_t_[j];  // ∂A_i/∂d_j = Q ∂f_ij t_j
+        }
+      }
+      const std::int32_t* __restrict lg = local_gun_.data() + pb;
+      const float* __restrict jf = lin_.data() + 2 * pb;
+      const double* __restrict v = vl.data();
+      for (Index s = b.sample_begin; s < b.sample_end; ++s) {
+        const Index i = sample_order_[static_cast<size_t>(s)];
+        const std::int64_t k0 = sample_pairs_[s] - pb, k1 = sample_pairs_[s + 1] - pb;
+        const double w = effective_[i];
+        if (multiply) {
+          // Four partial sums, as in the pass: one would wait on every add.
+          double u0 = 0, u1 = 0, u2 = 0, u3 = 0;
+          std::int64_t k = k0;
+          for (; k + 2 <= k1; k += 2) {
+            const std::int64_t l = 2 * static_cast<std::int64_t>(lg[k]), l2 = 2 * static_cast<std::int64_t>(lg[k + 1]);
+            u0 += static_cast<double>(jf[2 * k]) * v[l];
+            u1 += static_cast<double>(jf[2 * k + 1]) * v[l + 1];
+            u2 += static_cast<double>(jf[2 * k + 2]) * v[l2];
+            u3 += static_cast<double>(jf[2 * k + 3]) * v[l2 + 1];
+          }
+          for (; k < k1; ++k) {
+            const std::int64_t l = 2 * static_cast<std::int64_t>(lg[k]);
+            u0 += static_cast<double>(jf[2 * k]) * v[l];
+            u1 += static_cast<double>(jf[2 * k + 1]) * v[l + 1];
+          }
+          const double r = w * ((u0 + u2) + (u1 + u3));
+          for (k = k0; k < k1; ++k) {
+            const std::int64_t l = 2 * static_cast<std::int64_t>(lg[k]);
+            sv[l] += r * static_cast<double>(jf[2 * k]);
+            sv[l + 1] += r * static_cast<double>(jf[2 * k + 1]);
+          }
+        } else {
+          for (std::int64_t k = k0; k < k1; ++k) {
+            const std::int64_t l = 2 * static_cast<std::int64_t>(lg[k]);
+            const double fk = jf[2 * k], pk = jf[2 * k + 1];
+            sv[l] += w * fk * fk;
+            sv[l + 1] += w * pk * pk;
+          }
+        }
+      }
+    }
+    const Index n = num_guns();
+#pragma omp for schedule(dynamic, 1024)
+    for (Index j = 0; j < n; ++j) {
+      double tsum = 0, dsum = 0;
+      for (std::int64_t e = gun_slot_offsets_[j]; e < gun_slot_offsets_[j + 1]; ++e) {
+        tsum += slot_v_[2 * gun_slot_[e]];
+        dsum += slot_v_[2 * gun_slot_[e] + 1];
+      }
+      gun_t_[j] = tsum;
+      gun_d_[j] = dsum;
+    }
+  }
+  jacobian_passes_ += pairs_.size();
+}
+
+void Objective::smoothness_product(const Eigen::VectorXd& vd, const Eigen::VectorXd& vt, Eigen::VectorXd& hd,
+                                   Eigen::VectorXd& ht) const {
+  // (2 C/(N mean²)) (I − W)ᵀ(I − W) v: the smoothness terms are quadratic, this is exact.
+  const Index n = num_guns();
+  if (n == 0) return;
+  const int k = nb_.k;
+  const double sd = 2.0 * cd_ / (n * d_mean_ * d_mean_), st = 2.0 * ct_ / (n * t_mean_ * t_mean_);
+  Eigen::VectorXd ed(n), et(n);
+  for (Index j = 0; j < n; ++j) {
+    if (nb_.index[static_cast<size_t>(j) * k] < 0) {
+      ed[j] = et[j] = 0;
+      continue;
+    }
+    double dint = 0, tint = 0;
+    for (int q = 0; q < k; ++q) {
+      const size_t r = static_cast<size_t>(j) * k + q;
+      const Index l = nb_.index[r];
+      if (l < 0) continue;
+      dint += w_dnormal_[r] * vd[l];
+      tint += nb_.weight[r] * vt[l];
+    }
+    ed[j] = sd * (vd[j] - dint);
+    et[j] = st * (vt[j] - tint);
+  }
+  hd += ed;
+  ht += et;
+  for (Index j = 0; j < n; ++j)
+    for (int q = 0; q < k; ++q) {
+      const size_t r = static_cast<size_t>(j) * k + q;
+      const Index l = nb_.index[r];
+      if (l < 0) continue;
+      hd[l] -= w_dnormal_[r] * ed[j];
+      ht[l] -= nb_.weight[r] * et[j];
+    }
+}
+
+void Objective::gauss_newton_product(const Eigen::VectorXd& vd, const Eigen::VectorXd& vt, Eigen::VectorXd& hd,
+                                     Eigen::VectorXd& ht) const {
+  const Index n = num_guns(), m = num_samples();
+  hd.setZero(n);
+  ht.setZero(n);
+  if (n == 0) return;
+  if (m > 0 && !lin_.empty()) {
+    jacobian_pass(Product::kMultiply, vd, vt);
+    const double q = model_.flow_rate();
+    const double scale = 2.0 * q * q / (m * s_mean_ * s_mean_);
+    for (Index j = 0; j < n; ++j) {
+      ht[j] = scale * gun_t_[j];
+      hd[j] = scale * gun_d_[j] * lin_t_[j];
+    }
+  }
+  smoothness_product(vd, vt, hd, ht);
+}
+
+void Objective::gauss_newton_diagonal(Eigen::VectorXd& hd, Eigen::VectorXd& ht) const {
+  const Index n = num_guns(), m = num_samples();
+  hd.setZero(n);
+  ht.setZero(n);
+  if (n == 0) return;
+  if (m > 0 && !lin_.empty()) {
+    jacobian_pass(Product::kDiagonal, hd, ht);
+    const double q = model_.flow_rate();
+    const double scale = 2.0 * q * q / (m * s_mean_ * s_mean_);
+    for (Index j = 0; j < n; ++j) {
+      ht[j] = scale * gun_t_[j];
+      hd[j] = scale * gun_d_[j] * lin_t_[j] * lin_t_[j];
+    }
+  }
+  smoothness_diagonal(hd, ht);
+}
+
 void Objective::curvature_diagonal(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& hd,
                                    Eigen::VectorXd& ht) const {
   Eigen::VectorXd a;
@@ -530,6 +704,11 @@ void Objective::curvature_diagonal(const Eigen::VectorXd& d, const Eigen::Vector
     ht[j] = scale * gun_t_[j];
     hd[j] = scale * gun_d_[j] * t[j] * t[j];
   }
+  smoothness_diagonal(hd, ht);
+}
+
+void Objective::smoothness_diagonal(Eigen::VectorXd& hd, Eigen::VectorXd& ht) const {
+  const Index n = num_guns();
   if (n == 0) return;
   // Smoothness: diag of (2/(N mean²)) (I − W)ᵀ(I − W) = (2/(N mean²)) Σ_j (δ_jk − W_jk)².
   const int k = nb_.k;

@@ -32,13 +32,10 @@ json stats_json(const ErrorStats& s) {
 json terms_json(const Objective::Terms& t) { return {{"z", t.z}, {"ze", t.ze}, {"zd", t.zd}, {"zt", t.zt}}; }
 
 json summary_json(const SolverSummary& s) {
-  return {{"solver", s.solver},
-          {"termination", std::string(termination_name(s.termination))},
-          {"iterations", s.iterations},
-          {"evaluations", s.evaluations},
-          {"initial", terms_json(s.initial)},
-          {"final", terms_json(s.final)},
-          {"seconds", s.seconds}};
+  return {{"solver", s.solver},           {"termination", std::string(termination_name(s.termination))},
+          {"iterations", s.iterations},   {"evaluations", s.evaluations},
+          {"products", s.products},       {"initial", terms_json(s.initial)},
+          {"final", terms_json(s.final)}, {"seconds", s.seconds}};
 }
 
 void write_samples_csv(const std::string& path, const EvaluatedPoints& e, const DistributionReport& dist) {
@@ -92,6 +89,10 @@ json parameters_json(const PlanOptions& o) {
           {"wls_rounds", o.wls_rounds},
           {"wls_judge_factor", o.wls_judge_factor},
           {"wls_max_iterations", o.wls_max_iterations},
+          {"wls_solver", std::string(solver_name(o.wls_solver_kind()))},
+          {"coarse_max_iterations", o.hierarchy().coarse_max_iterations},
+          {"cg_max_iterations", o.cg_max_iterations},
+          {"cg_tolerance", o.cg_tolerance},
           {"visibility", o.visibility},
           {"extend_boundary_mm", o.strip_width_mm()},
           {"seed", o.seed},
@@ -463,7 +464,8 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
   rep["solver"] = {{"levels", levels},
                    {"wls_rounds", wls},
                    {"kept_wls_round", r.hierarchy.kept_round},
-                   {"pair_evaluations", r.hierarchy.pair_evaluations}};
+                   {"pair_evaluations", r.hierarchy.pair_evaluations},
+                   {"jacobian_pair_passes", r.hierarchy.jacobian_pair_passes}};
   rep["parameters"] = parameters_json(r.options);
   add_process_parameters(rep["parameters"], r.options);
   rep["quality"] = quality_json(r);

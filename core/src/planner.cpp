@@ -250,6 +250,11 @@ PlanResult start(Mesh mesh, const PlanOptions& o) {
     lo.unit_scale = o.unit_scale;
     mask_from_mesh(r.mesh, load_mesh(o.mask.mesh_path, lo), o.mask.mesh_distance_mm);
   }
+  // Gauss–Newton's truncated conjugate gradients do not resolve a mask's weights (a masked
+  // sample weighs (3 S/τ)², about 2e4 times another): on the door skin the dense maximum beyond
+  // the ramp band stayed at 4–5 % against L-BFGS-B's 1.1 % (docs/solvers.md). A plan with a mask
+  // is solved by L-BFGS-B; report.json's parameters say which solver ran.
+  if (r.mesh.has_mask() && o.solver == SolverKind::kGaussNewton) r.options.solver = SolverKind::kLbfgsb;
   r.warnings = check_budget(r.mesh, r.topology, o).warnings;  // refuses what cannot work, before it is allocated
   r.model = std::make_shared<const DepositionModel>(o.deposition);
   return r;
@@ -285,6 +290,12 @@ bool PlanOptions::validate(std::string* error) const {
     why << "cd and ct must be finite and >= 0, got " << cd << " and " << ct;
   } else if (wls_rounds < 0 || wls_rounds > 20) {
     why << "wls_rounds must lie in [0, 20], got " << wls_rounds;
+  } else if (cg_max_iterations < 1) {
+    why << "cg_max_iterations must be >= 1, got " << cg_max_iterations;
+  } else if (!(cg_tolerance > 0 && cg_tolerance < 1)) {
+    why << "cg_tolerance must lie in (0, 1), got " << cg_tolerance;
+  } else if (wls_solver && *wls_solver == SolverKind::kNone) {
+    why << "wls_solver must be lbfgsb, gauss-newton or descent, not none";
   } else if (wls_max_iterations < 0) {
     why << "wls_max_iterations must be >= 0, got " << wls_max_iterations;
   } else if (!(relative_decrease < 1) || !std::isfinite(relative_decrease)) {
@@ -333,12 +344,17 @@ bool PlanOptions::validate(std::string* error) const {
 double default_relative_decrease(SolverKind kind) {
   // SPEC §4 fixes 1e-7 for the paper's descent. L-BFGS-B reaches within 1 % of its converged
   // objective long before that (measured in docs/solvers.md), so it stops at 1e-5.
+  // Gauss–Newton's test is per iteration (each is worth many gradient steps): 1e-4 there.
+  if (kind == SolverKind::kGaussNewton) return 1e-4;
   return kind == SolverKind::kLbfgsb ? 1e-5 : 1e-7;
 }
 
 int default_max_iterations(SolverKind kind) {
   // SPEC §4: 500 for the descent. L-BFGS-B on the B-pillar's finest level is within 0.6 % of its
   // 500-iteration objective after 200 (docs/solvers.md).
+  // Gauss–Newton on the B-pillar's finest level: 20 iterations reach the objective of 200 of
+  // L-BFGS-B's (docs/solvers.md).
+  if (kind == SolverKind::kGaussNewton) return 20;
   return kind == SolverKind::kLbfgsb ? 200 : 500;
 }
 
@@ -363,6 +379,16 @@ HierarchyOptions PlanOptions::hierarchy() const {
   h.solver.max_iterations = max_iterations >= 0 ? max_iterations : default_max_iterations(solver);
   h.solver.relative_decrease = relative_decrease >= 0 ? relative_decrease : default_relative_decrease(solver);
   h.wls_max_iterations = wls_max_iterations;
+  h.solver.cg_max_iterations = cg_max_iterations;
+  h.solver.cg_tolerance = cg_tolerance;
+  // A coarse level starts the next one: 5 Gauss–Newton steps there gave the same final cover as
+  // solving it out (docs/solvers.md). The other solvers keep their whole limit there, as before.
+  h.coarse_max_iterations = coarse_max_iterations >= 0           ? coarse_max_iterations
+                            : solver == SolverKind::kGaussNewton ? 5
+                                                                 : h.solver.max_iterations;
+  const SolverKind rounds = wls_solver_kind();
+  h.wls_solver = rounds;
+  h.wls_relative_decrease = default_relative_decrease(rounds);
   h.wls_rounds = wls_rounds;
   return h;
 }
@@ -549,7 +575,7 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
   {
     const auto t0 = Clock::now();
     notice(progress, "optimisation");
-    r.hierarchy = solve_hierarchy(*r.model, solved, setup.levels, visibility, o.hierarchy(), progress, nullptr,
+    r.hierarchy = solve_hierarchy(*r.model, solved, setup.levels, visibility, r.options.hierarchy(), progress, nullptr,
                                   judge ? &*judge : nullptr);
     const double total = seconds_since(t0);
     r.timings_s.emplace_back("visibility", visibility_seconds);

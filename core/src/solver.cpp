@@ -211,12 +211,123 @@ SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, con
   return s;
 }
 
+SolverSummary gauss_newton(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, const Bounds& bounds,
+                           const SolverOptions& opt) {
+  const auto t0 = Clock::now();
+  SolverSummary s;
+  s.solver = "gauss-newton";
+  const Index n = obj.num_guns();
+  const double inf = std::numeric_limits<double>::infinity();
+  auto t_hi = [&](Index j) { return bounds.t_max.size() == n ? bounds.t_max[j] : inf; };
+  Eigen::VectorXd gd, gt, gd1, gt1, hd, ht, md(n), mt(n), xd(n), xt(n), rd, rt, zd, zt, pd, pt, qd, qt, d1, t1;
+  Objective::Terms z = obj.linearise(d, t, gd, gt);
+  ++s.evaluations;
+  s.initial = z;
+  s.history.push_back(z.z);
+  double lambda = opt.damping;
+  s.termination = Termination::kMaxIterations;
+  for (int it = 1; it <= opt.max_iterations; ++it) {
+    obj.gauss_newton_diagonal(hd, ht);
+    // A variable at a bound whose gradient points out of the box is held there this step.
+    for (Index j = 0; j < n; ++j) {
+      const bool hold_d = (d[j] <= bounds.lo(j) && gd[j] > 0) || (d[j] >= bounds.hi(j) && gd[j] < 0);
+      const bool hold_t = (t[j] <= 0 && gt[j] > 0) || (t[j] >= t_hi(j) && gt[j] < 0);
+      md[j] = opt.move_distance && !hold_d ? 1.0 : 0.0;
+      mt[j] = opt.move_time && !hold_t ? 1.0 : 0.0;
+    }
+    // diag H is 0 for a gun that reaches no sample and has no neighbour: nothing moves it.
+    const double floor_d = 1e-12 * std::max(hd.maxCoeff(), 1e-300);
+    const double floor_t = 1e-12 * std::max(ht.maxCoeff(), 1e-300);
+    const Eigen::VectorXd dd = hd.cwiseMax(floor_d), dt = ht.cwiseMax(floor_t);
+    const Eigen::VectorXd pre_d = md.cwiseQuotient((1 + lambda) * dd), pre_t = mt.cwiseQuotient((1 + lambda) * dt);
+    // Conjugate gradients on (H + λ·diag H) x = −g over the free variables.
+    xd.setZero();
+    xt.setZero();
+    rd = -gd.cwiseProduct(md);
+    rt = -gt.cwiseProduct(mt);
+    zd = pre_d.cwiseProduct(rd);
+    zt = pre_t.cwiseProduct(rt);
+    pd = zd;
+    pt = zt;
+    double rz = rd.dot(zd) + rt.dot(zt);
+    const double rz0 = rz;
+    if (!(rz0 > 0)) {
+      s.termination = Termination::kConverged;
+      break;
+    }
+    for (int k = 0; k < opt.cg_max_iterations; ++k) {
+      obj.gauss_newton_product(pd, pt, qd, qt);
+      ++s.products;
+      qd = (qd + lambda * dd.cwiseProduct(pd)).cwiseProduct(md);
+      qt = (qt + lambda * dt.cwiseProduct(pt)).cwiseProduct(mt);
+      const double pq = pd.dot(qd) + pt.dot(qt);
+      if (!(pq > 0)) break;
+      const double a = rz / pq;
+      xd += a * pd;
+      xt += a * pt;
+      rd -= a * qd;
+      rt -= a * qt;
+      zd = pre_d.cwiseProduct(rd);
+      zt = pre_t.cwiseProduct(rt);
+      const double rz1 = rd.dot(zd) + rt.dot(zt);
+      if (rz1 <= opt.cg_tolerance * opt.cg_tolerance * rz0) break;
+      pd = zd + (rz1 / rz) * pd;
+      pt = zt + (rz1 / rz) * pt;
+      rz = rz1;
+    }
+    // The model's decrease, −(gᵀx + ½ xᵀ(H + λD)x) = ½(−gᵀx + xᵀr) with r the CG residual: when
+    // even the model has nothing left to gain, the point stands.
+    const double predicted = 0.5 * (-gd.dot(xd) - gt.dot(xt) + xd.dot(rd) + xt.dot(rt));
+    if (!(predicted > opt.relative_decrease * z.z)) {
+      s.termination = Termination::kConverged;
+      break;
+    }
+    double alpha = 1.0;
+    bool accepted = false;
+    while (alpha >= opt.min_step) {
+      d1 = d + alpha * xd;
+      t1 = t + alpha * xt;
+      project(d1, t1, bounds);
+      const double slope = gd.dot(d1 - d) + gt.dot(t1 - t);
+      const Objective::Terms z1 = obj.linearise(d1, t1, gd1, gt1);
+      ++s.evaluations;
+      if (z1.z < z.z && z1.z <= z.z + 1e-4 * slope) {
+        const double before = z.z;
+        d.swap(d1);
+        t.swap(t1);
+        gd.swap(gd1);
+        gt.swap(gt1);
+        z = z1;
+        accepted = true;
+        s.iterations = it;
+        s.history.push_back(z.z);
+        if (opt.callback && !opt.callback({it, z, alpha, seconds_since(t0)})) s.termination = Termination::kCancelled;
+        if (before - z.z <= opt.relative_decrease * before && s.termination != Termination::kCancelled)
+          s.termination = Termination::kStalled;
+        break;
+      }
+      alpha *= 0.5;
+    }
+    // A full step says the model holds: trust it more; a halved one, less.
+    lambda = alpha >= 1.0 ? std::max(lambda / 4, 1e-9) : std::min(lambda * 4 / alpha, 1e6);
+    if (!accepted) {
+      s.termination = Termination::kStepTooSmall;
+      break;
+    }
+    if (s.termination == Termination::kCancelled || s.termination == Termination::kStalled) break;
+  }
+  s.final = z;
+  s.seconds = seconds_since(t0);
+  return s;
+}
+
 }  // namespace
 
 std::optional<SolverKind> parse_solver(std::string_view name) {
   if (name == "none") return SolverKind::kNone;
   if (name == "descent") return SolverKind::kDescent;
   if (name == "lbfgsb") return SolverKind::kLbfgsb;
+  if (name == "gauss-newton") return SolverKind::kGaussNewton;
   return std::nullopt;
 }
 
@@ -228,6 +339,8 @@ std::string_view solver_name(SolverKind k) {
       return "descent";
     case SolverKind::kLbfgsb:
       return "lbfgsb";
+    case SolverKind::kGaussNewton:
+      return "gauss-newton";
   }
   return "?";
 }
@@ -264,6 +377,12 @@ bool SolverOptions::validate(std::string* error) const {
     why << "window must be >= 1, got " << window;
   else if (lbfgs_memory < 1 || lbfgs_memory > 100)
     why << "lbfgs_memory must lie in [1, 100], got " << lbfgs_memory;
+  else if (cg_max_iterations < 1)
+    why << "cg_max_iterations must be >= 1, got " << cg_max_iterations;
+  else if (!(cg_tolerance > 0 && cg_tolerance < 1))
+    why << "cg_tolerance must lie in (0, 1), got " << cg_tolerance;
+  else if (!(damping >= 0) || !std::isfinite(damping))
+    why << "damping must be a finite number >= 0, got " << damping;
   if (why.str().empty()) return true;
   if (error) *error = why.str();
   return false;
@@ -271,8 +390,9 @@ bool SolverOptions::validate(std::string* error) const {
 
 std::string SolverSummary::brief() const {
   std::ostringstream o;
-  o << solver << ": " << iterations << " iterations, " << evaluations << " evaluations, Z " << initial.z << " -> "
-    << final.z << ", " << termination_name(termination) << ", " << seconds << " s";
+  o << solver << ": " << iterations << " iterations, " << evaluations << " evaluations, ";
+  if (products > 0) o << products << " products, ";
+  o << "Z " << initial.z << " -> " << final.z << ", " << termination_name(termination) << ", " << seconds << " s";
   return o.str();
 }
 
@@ -289,7 +409,14 @@ SolverSummary minimise(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, c
     s.history.push_back(s.initial.z);
     return s;
   }
-  return opt.kind == SolverKind::kDescent ? descent(obj, d, t, bounds, opt) : lbfgsb(obj, d, t, bounds, opt);
+  switch (opt.kind) {
+    case SolverKind::kDescent:
+      return descent(obj, d, t, bounds, opt);
+    case SolverKind::kGaussNewton:
+      return gauss_newton(obj, d, t, bounds, opt);
+    default:
+      return lbfgsb(obj, d, t, bounds, opt);
+  }
 }
 
 }  // namespace sprayplan

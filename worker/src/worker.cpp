@@ -64,12 +64,18 @@ PatchResult solve_patch(const JobContext& ctx, const PatchTask& task, const std:
     h.objective.ct = s.ct;
     h.objective.neighbour_max_angle_deg = s.neighbour_angle_deg;
     h.reach_min_fraction = s.reach_min_fraction;
-    h.solver.kind = s.solver == "descent" ? SolverKind::kDescent : SolverKind::kLbfgsb;
+    // validate_job has refused any other name, and "none" never travels (the coordinator solves nothing).
+    h.solver.kind = parse_solver(s.solver).value_or(SolverKind::kLbfgsb);
     h.solver.max_iterations = s.max_iterations;
     h.solver.relative_decrease = s.relative_decrease;
     h.wls_rounds = s.wls_rounds;
     h.wls_max_iterations = s.wls_max_iterations;
     h.correction_iterations = s.correction_iterations;
+    h.coarse_max_iterations = s.coarse_max_iterations;
+    h.wls_solver = parse_solver(s.wls_solver).value_or(SolverKind::kLbfgsb);
+    h.wls_relative_decrease = s.wls_relative_decrease;
+    h.solver.cg_max_iterations = s.cg_max_iterations;
+    h.solver.cg_tolerance = s.cg_tolerance;
     std::vector<GunLevel> levels(task.levels.size());
     for (size_t l = 0; l < levels.size(); ++l) {
       levels[l].spacing_mm = task.levels[l].spacing_mm;

@@ -32,6 +32,13 @@ struct HierarchyOptions {
   SolverOptions solver;
   int wls_rounds = 5;           // weighted rounds after the plain solve, at most
   int wls_max_iterations = 50;  // per weighted round
+  /// The weighted rounds' minimiser, and its stopping test when it is not solver.kind's.
+  /// L-BFGS-B after Gauss–Newton levels: 50 of its iterations move a round as far as the judge
+  /// keeps; a round solved to convergence by Gauss–Newton overshoots there (docs/solvers.md).
+  SolverKind wls_solver = SolverKind::kLbfgsb;
+  double wls_relative_decrease = 1e-5;
+  /// Iteration limit of the levels coarser than the finest; < 0: solver.max_iterations.
+  int coarse_max_iterations = -1;
   double wls_weight_min = 0.1;  // clamp, × the mean weight
   double wls_weight_max = 10;
   int correction_iterations = 20;  // per-gun time correction after a transfer
@@ -86,6 +93,8 @@ struct HierarchyResult {
   int kept_round = 0;
   Eigen::VectorXd weights;  // of the kept round
   std::int64_t pair_evaluations = 0;
+  /// Gauss–Newton's products: pairs passed over the kept f and ∂f/∂d, no deposition evaluated.
+  std::int64_t jacobian_pair_passes = 0;
 };
 
 /// Visibility of the samples from a level's guns at the given distances (the candidate cones

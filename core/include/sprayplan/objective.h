@@ -86,6 +86,23 @@ class Objective {
   void curvature_diagonal(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& hd,
                           Eigen::VectorXd& ht) const;
 
+  /// Gauss–Newton (Z is a sum of squares, SPEC §3): Z and its gradient as evaluate() gives
+  /// them, and f_ij and ∂f_ij/∂d_j of every pair kept (in float), so that the products below
+  /// multiply by the Gauss–Newton matrix at (d, t) without evaluating the deposition again.
+  /// Counts as one pair evaluation per pair; a later linearise() replaces the kept point.
+  Terms linearise(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& grad_d,
+                  Eigen::VectorXd& grad_t) const;
+  /// (hd, ht) = H·(vd, vt) at the last linearise(), H = ∂²Z with the data term's second
+  /// derivatives of A dropped (its Gauss–Newton part, (2/(M S_mean²)) Σ_i w_i ∇A_i ∇A_iᵀ) and
+  /// the smoothness terms' exact. One pass over the kept pairs, the same bits for any thread
+  /// count. The weights are those set now.
+  void gauss_newton_product(const Eigen::VectorXd& vd, const Eigen::VectorXd& vt, Eigen::VectorXd& hd,
+                            Eigen::VectorXd& ht) const;
+  /// diag(H) at the last linearise() (what curvature_diagonal() gives there).
+  void gauss_newton_diagonal(Eigen::VectorXd& hd, Eigen::VectorXd& ht) const;
+  /// Pairs passed by gauss_newton_product and gauss_newton_diagonal so far (no f evaluated).
+  std::int64_t jacobian_pair_passes() const { return jacobian_passes_; }
+
   /// A_i, background included.
   Eigen::VectorXd thickness(const Eigen::VectorXd& d, const Eigen::VectorXd& t) const;
   /// τ* minimising Z_e with every t_j = τ at distances d (closed form; SPEC §4's initialisation).
@@ -112,7 +129,15 @@ class Objective {
   Index kernel_blocks() const { return static_cast<Index>(blocks_.size()); }
 
  private:
-  enum class Pass { kThickness, kGradient, kCurvature };
+  enum class Pass { kThickness, kGradient, kCurvature, kLinearise };
+  enum class Product { kMultiply, kDiagonal };
+  // Over the kept f and ∂f/∂d: per gun, Σ_i w_i f_ij u_i and Σ_i w_i ∂f_ij u_i with
+  // u_i = Σ_j (f_ij vt_j + ∂f_ij t_j vd_j) (kMultiply), or Σ_i w_i f_ij² and Σ_i w_i ∂f_ij²
+  // (kDiagonal), into gun_t_ and gun_d_.
+  void jacobian_pass(Product mode, const Eigen::VectorXd& vd, const Eigen::VectorXd& vt) const;
+  void smoothness_diagonal(Eigen::VectorXd& hd, Eigen::VectorXd& ht) const;
+  void smoothness_product(const Eigen::VectorXd& vd, const Eigen::VectorXd& vt, Eigen::VectorXd& hd,
+                          Eigen::VectorXd& ht) const;
   // One pass over every pair: A_i (into `a`, background included), and per gun, by `mode`,
   // Σ_i r_i f_ij and Σ_i r_i ∂f_ij/∂d_j (gradient; r_i from A_i as each sample completes) or
   // Σ_i w_i f_ij² and Σ_i w_i (∂f_ij/∂d_j)² (curvature), into gun_t_ and gun_d_.
@@ -174,6 +199,11 @@ class Objective {
   mutable std::vector<double> gun_t_, gun_d_;  // per gun, after the reduction
   mutable Eigen::VectorXd last_a_;
   mutable std::int64_t pair_evaluations_ = 0;
+  // The last linearise(): f and ∂f/∂d per pair (internal order) and t there.
+  mutable std::vector<float> lin_;  // (f, ∂f/∂d) per pair
+  mutable Eigen::VectorXd lin_t_;
+  mutable std::vector<double> slot_v_;  // per block slot: the products' two sums, interleaved
+  mutable std::int64_t jacobian_passes_ = 0;
 };
 
 }  // namespace sprayplan

@@ -78,8 +78,16 @@ struct PlanOptions {
   /// so Z_d and Z_t do not tie a face's guns to the other face's across a crease. 180: the
   /// paper's k nearest, whatever their direction.
   double neighbour_angle_deg = 40;
-  SolverKind solver = SolverKind::kLbfgsb;
-  int max_iterations = -1;  // per solve; < 0: the solver's default (descent 500, lbfgsb 200)
+  SolverKind solver = SolverKind::kGaussNewton;
+  /// Per solve; < 0: the solver's default (descent 500, lbfgsb 200, gauss-newton 20).
+  int max_iterations = -1;
+  /// The levels coarser than the finest; < 0: gauss-newton 5, the others max_iterations.
+  int coarse_max_iterations = -1;
+  /// The weighted rounds' minimiser; empty: L-BFGS-B after gauss-newton, else `solver`.
+  std::optional<SolverKind> wls_solver;
+  /// Gauss–Newton's conjugate gradients per step, at most, and their relative residual.
+  int cg_max_iterations = 20;
+  double cg_tolerance = 0.1;
   /// Stop when Z fell by less than this, relative, over 10 iterations; < 0: the solver's
   /// default (descent 1e-7 as SPEC §4 says, L-BFGS-B 1e-5).
   double relative_decrease = -1;
@@ -114,6 +122,9 @@ struct PlanOptions {
   double mask_band_mm() const;
   double strip_width_mm() const { return extend_boundary_mm < 0 ? footprint_radius_mm() : extend_boundary_mm; }
   HierarchyOptions hierarchy() const;
+  SolverKind wls_solver_kind() const {
+    return wls_solver ? *wls_solver : solver == SolverKind::kGaussNewton ? SolverKind::kLbfgsb : solver;
+  }
 };
 
 /// A point set with the coating evaluated on it.

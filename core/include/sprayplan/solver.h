@@ -11,6 +11,16 @@
 //
 // kLbfgsb is a quasi-Newton method with bounds (LBFGSpp's L-BFGS-B) on the same Z and gradient,
 // in variables scaled by the held means; run to convergence it is the reference.
+//
+// kGaussNewton uses that Z is a sum of squares: at each iterate one pass over the pairs gives Z,
+// its gradient and the pairs' f and ∂f/∂d (Objective::linearise); the step solves
+// (H + λ·diag H) p = −g over the variables not held at a bound, H the Gauss–Newton matrix, by
+// conjugate gradients preconditioned with diag H, each product one pass over the kept pairs
+// with no deposition evaluated (Objective::gauss_newton_product). The step is projected onto
+// the bounds and halved until Z falls by the Armijo rule; λ shrinks after a full step and grows
+// after a halved one. Z_e is quadratic in t and the smoothness terms are quadratic in d and t,
+// so the model is exact but for f's dependence on d: a handful of iterations do what hundreds
+// of gradient steps do.
 
 #include <Eigen/Core>
 #include <functional>
@@ -24,8 +34,9 @@
 
 namespace sprayplan {
 
-enum class SolverKind { kNone, kDescent, kLbfgsb };
-std::optional<SolverKind> parse_solver(std::string_view name);  // "none", "descent", "lbfgsb"
+enum class SolverKind { kNone, kDescent, kLbfgsb, kGaussNewton };
+/// "none", "descent", "lbfgsb", "gauss-newton"
+std::optional<SolverKind> parse_solver(std::string_view name);
 std::string_view solver_name(SolverKind kind);
 
 enum class Termination {
@@ -55,6 +66,11 @@ struct SolverOptions {
   bool move_distance = true;  // false: the distance block stays put
   bool move_time = true;
   int lbfgs_memory = 10;
+  /// Gauss–Newton: conjugate-gradient iterations per step at most, and the relative residual
+  /// (in the preconditioner's norm) at which they stop.
+  int cg_max_iterations = 40;
+  double cg_tolerance = 0.05;
+  double damping = 1e-3;  // λ at the start, relative to diag H
   /// Called after every iteration; return false to stop (kCancelled).
   std::function<bool(const IterationRecord&)> callback;
 
@@ -78,6 +94,8 @@ struct SolverSummary {
   Termination termination = Termination::kNothingToDo;
   int iterations = 0;
   int evaluations = 0;  // objective evaluations, with or without gradient
+  /// Gauss–Newton: products with its matrix (each one pass over the kept pairs, no f evaluated).
+  int products = 0;
   Objective::Terms initial, final;
   std::vector<double> history;  // Z after each iteration, the start first
   double seconds = 0;

@@ -15,7 +15,8 @@
 
 namespace sprayplan::dist {
 
-inline constexpr std::uint32_t kProtocolVersion = 3;  // 2: per-gun distance intervals; 3: neighbour angle
+// 2: per-gun distance intervals; 3: neighbour angle; 4: Gauss–Newton's settings and the rounds' solver
+inline constexpr std::uint32_t kProtocolVersion = 4;
 
 /// How a worker solves a patch: everything of the plan options a patch needs, with the
 /// deposition tables themselves (a worker on another PC cannot read the coordinator's CSV files).
@@ -27,10 +28,15 @@ struct SolveSettings {
   double cd = 5, ct = 5;
   double neighbour_angle_deg = 180;  // smoothness neighbours face within this angle (180: any)
   double reach_min_fraction = 0;     // of the nominal rate, for a sample to count (reach.h)
-  std::string solver = "lbfgsb";     // "lbfgsb" or "descent"
+  std::string solver = "lbfgsb";     // "lbfgsb", "descent" or "gauss-newton"
   std::int32_t max_iterations = 200;
   double relative_decrease = 1e-5;
   std::int32_t wls_rounds = 5, wls_max_iterations = 50, correction_iterations = 20;
+  std::int32_t coarse_max_iterations = 5;  // the levels coarser than the finest
+  std::string wls_solver = "lbfgsb";       // the weighted rounds' minimiser
+  double wls_relative_decrease = 1e-5;
+  std::int32_t cg_max_iterations = 20;  // gauss-newton
+  double cg_tolerance = 0.1;
   std::string visibility = "embree";  // "embree" or "egl"
 };
 
