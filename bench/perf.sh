@@ -77,7 +77,7 @@ echo "| run | threads | wall (s) | pair evaluations | Gauss–Newton product pai
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 plan_row "alone" 1 plan-1
 plan_row "alone" 2 plan-2
-plan_extra="--solver lbfgsb" plan_row "alone, L-BFGS-B levels (the default before Gauss–Newton)" 2 plan-2-lbfgsb
+plan_extra="--solver gauss-newton" plan_row "alone, --solver gauss-newton" 2 plan-2-gauss-newton
 busy_start
 plan_row "beside a busy process" 1 busy-1
 plan_row "beside a busy process" 2 busy-2

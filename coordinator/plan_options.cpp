@@ -123,6 +123,9 @@ void add_solver_options(CLI::App& app, PlanArguments& a) {
   app.add_option("--wls-rounds", p.wls_rounds, "weighted least squares rounds on the finest level")
       ->capture_default_str();
   app.add_option("--wls-iterations", p.wls_max_iterations, "iteration limit per weighted round")->capture_default_str();
+  app.add_option("--coarse-polish", p.coarse_polish_iterations,
+                 "gauss-newton: L-BFGS-B iterations after it on each coarse level")
+      ->capture_default_str();
   app.add_option("--wls-judge", p.wls_judge_factor,
                  "judge the weighted rounds on an independent point set of spacing sample-spacing / F; 0: at the "
                  "samples, as the paper")

@@ -11,7 +11,7 @@ namespace sprayplan::cli {
 
 struct PlanArguments {
   PlanOptions plan;
-  std::string solver = "gauss-newton";
+  std::string solver = "lbfgsb";
   std::string wls_solver;      // empty: the plan's default
   int threads = 0;             // 0: OpenMP's default (all cores)
   int workers = 0;             // plan: in-process workers (0: a local run unless --patches > 1)

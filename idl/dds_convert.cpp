@@ -76,6 +76,7 @@ d::JobDescription to_dds(const JobDescription& m) {
   t.wls_max_iterations(s.wls_max_iterations);
   t.correction_iterations(s.correction_iterations);
   t.coarse_max_iterations(s.coarse_max_iterations);
+  t.coarse_polish_iterations(s.coarse_polish_iterations);
   t.wls_solver(s.wls_solver);
   t.wls_relative_decrease(s.wls_relative_decrease);
   t.cg_max_iterations(s.cg_max_iterations);
@@ -213,6 +214,7 @@ bool from_dds(const d::JobDescription& in, JobDescription* out, std::string* why
   s.wls_max_iterations = t.wls_max_iterations();
   s.correction_iterations = t.correction_iterations();
   s.coarse_max_iterations = t.coarse_max_iterations();
+  s.coarse_polish_iterations = t.coarse_polish_iterations();
   s.wls_solver = t.wls_solver();
   s.wls_relative_decrease = t.wls_relative_decrease();
   s.cg_max_iterations = t.cg_max_iterations();

@@ -113,6 +113,12 @@ JobDescription make_job(const std::string& id) {
   s.wls_rounds = 3;
   s.wls_max_iterations = 77;
   s.correction_iterations = 11;
+  s.coarse_max_iterations = 7;
+  s.coarse_polish_iterations = 13;
+  s.wls_solver = "gauss-newton";
+  s.wls_relative_decrease = 3e-6;
+  s.cg_max_iterations = 17;
+  s.cg_tolerance = 0.07;
   s.visibility = "egl";
   j.patches = 3;
   return j;
@@ -218,6 +224,12 @@ void expect_same(const JobDescription& a, const JobDescription& b) {
   EXPECT_EQ(s.wls_rounds, t.wls_rounds);
   EXPECT_EQ(s.wls_max_iterations, t.wls_max_iterations);
   EXPECT_EQ(s.correction_iterations, t.correction_iterations);
+  EXPECT_EQ(s.coarse_max_iterations, t.coarse_max_iterations);
+  EXPECT_EQ(s.coarse_polish_iterations, t.coarse_polish_iterations);
+  EXPECT_EQ(s.wls_solver, t.wls_solver);
+  EXPECT_EQ(s.wls_relative_decrease, t.wls_relative_decrease);
+  EXPECT_EQ(s.cg_max_iterations, t.cg_max_iterations);
+  EXPECT_EQ(s.cg_tolerance, t.cg_tolerance);
   EXPECT_EQ(s.visibility, t.visibility);
   EXPECT_EQ(a.patches, b.patches);
 }

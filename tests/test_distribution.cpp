@@ -109,19 +109,28 @@ class Meddler final : public CoordinatorTransport {
 };
 
 TEST(Distribution, OnePatchIsTheLocalRun) {
-  PlanOptions o = small_options();
-  // Patch solves keep the weighted rounds by the paper's rule (docs/solvers.md): the local run
-  // must too, or the two keep different rounds as soon as the judge set and the samples disagree.
-  o.wls_judge_factor = 0;
-  const PlanResult local = plan(small_plane(), o);
-  CoordinatorOptions co;
-  co.patches = 1;
-  const PlanResult dist = run_in_process(small_plane(), o, 1, co);
-  EXPECT_EQ(dist.guns.distance_mm, local.guns.distance_mm);  // bit for bit
-  EXPECT_EQ(dist.guns.time_s, local.guns.time_s);
-  EXPECT_EQ(dist.samples.thickness_mm, local.samples.thickness_mm);
-  EXPECT_EQ(dist.distribution.patches, 1);
-  EXPECT_EQ(dist.distribution.patch.size(), 1u);
+  // With Gauss–Newton too: its settings, the coarse level's polish and the rounds' solver travel
+  // to the worker, and the coordinator's coarse level is solved as the local run solves it.
+  for (const SolverKind kind : {SolverKind::kLbfgsb, SolverKind::kGaussNewton}) {
+    PlanOptions o = small_options();
+    o.solver = kind;
+    // Patch solves keep the weighted rounds by the paper's rule (docs/solvers.md): the local run
+    // must too, or the two keep different rounds where the judge set and the samples disagree.
+    o.wls_judge_factor = 0;
+    const PlanResult local = plan(small_plane(), o);
+    CoordinatorOptions co;
+    co.patches = 1;
+    const PlanResult dist = run_in_process(small_plane(), o, 1, co);
+    EXPECT_EQ(dist.guns.distance_mm, local.guns.distance_mm) << solver_name(kind);  // bit for bit
+    EXPECT_EQ(dist.guns.time_s, local.guns.time_s) << solver_name(kind);
+    EXPECT_EQ(dist.samples.thickness_mm, local.samples.thickness_mm) << solver_name(kind);
+    EXPECT_EQ(dist.distribution.patches, 1);
+    EXPECT_EQ(dist.distribution.patch.size(), 1u);
+    if (kind == SolverKind::kGaussNewton) {
+      EXPECT_GT(local.hierarchy.jacobian_pair_passes, 0);
+      EXPECT_GT(local.hierarchy.levels.front().polish.iterations, 0);
+    }
+  }
 }
 
 TEST(Distribution, QualityDoesNotDependOnTheCut) {

@@ -24,9 +24,9 @@ TEST(Masks, DoorSkinPocketStaysBareAndTheRestIsCoated) {
   const Mesh door = test::door_skin_with_pocket();
   PlanOptions o = quick_options();
   o.mask.tolerance_um = 20;
+  // Asked for Gauss–Newton, a masked plan is solved by L-BFGS-B (planner.cpp).
+  o.solver = SolverKind::kGaussNewton;
   const PlanResult r = plan(door, o);
-  // Asked for Gauss–Newton (the default), a masked plan is solved by L-BFGS-B (planner.cpp).
-  ASSERT_EQ(o.solver, SolverKind::kGaussNewton);
   EXPECT_EQ(r.options.solver, SolverKind::kLbfgsb);
   const EvaluatedPoints& s = r.samples;
   ASSERT_GT(s.mask.points, 100);

@@ -51,6 +51,7 @@ SolveSettings settings_of(const PlanOptions& o, const DepositionModel& m) {
   s.wls_max_iterations = h.wls_max_iterations;
   s.correction_iterations = h.correction_iterations;
   s.coarse_max_iterations = h.coarse_max_iterations;
+  s.coarse_polish_iterations = h.coarse_polish_iterations;
   s.wls_solver = std::string(solver_name(h.wls_solver));
   s.wls_relative_decrease = h.wls_relative_decrease;
   s.cg_max_iterations = h.solver.cg_max_iterations;

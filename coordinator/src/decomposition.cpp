@@ -89,7 +89,7 @@ Decomposition decompose(PlanSetup& setup, const SampleIndex& index, const PlanOp
     notice(progress, "coarse level");
     HierarchyOptions h = o.hierarchy();
     h.wls_rounds = 0;
-    h.solver.max_iterations = h.coarse_max_iterations;  // a coarse level, alone in this call
+    h.last_is_coarse = true;  // as the local run solves it
     const VisibilityFn visibility = [&](const GunLevel& level, const Eigen::VectorXd& d, VisibilitySummary* sum) {
       return compute_visibility(index, level.base, level.direction, d, vis, *setup.backend, sum, level.interval);
     };
@@ -321,7 +321,7 @@ std::uint64_t content_hash(const JobDescription& job, const std::vector<PatchTas
   h.text(s.solver);
   h.text(s.visibility);
   for (std::int32_t v : {s.max_iterations, s.wls_rounds, s.wls_max_iterations, s.correction_iterations,
-                         s.coarse_max_iterations, s.cg_max_iterations, job.patches})
+                         s.coarse_max_iterations, s.coarse_polish_iterations, s.cg_max_iterations, job.patches})
     h.value(v);
   for (const PatchTask& t : tasks) {
     h.value(t.patch_id);

@@ -163,6 +163,7 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     const auto t0 = Clock::now();
     const GunLevel& level = levels[static_cast<size_t>(l)];
     const Index n = level.size();
+    const bool coarse = l < nlev - 1 || opt.last_is_coarse;
     LevelReport rep;
     rep.level = l;
     rep.spacing_mm = level.spacing_mm;
@@ -231,9 +232,20 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     if (solving) {
       SolverOptions so = opt.solver;
       // A coarse level only starts the next: it need not be solved further than that can use.
-      if (l < nlev - 1 && opt.coarse_max_iterations >= 0) so.max_iterations = opt.coarse_max_iterations;
+      if (coarse && opt.coarse_max_iterations >= 0) so.max_iterations = opt.coarse_max_iterations;
       so.callback = [&](const IterationRecord& r) { return report("level", 0, r); };
       rep.solve = minimise(obj, d, t, bounds, so);
+      // Truncated conjugate gradients leave the ill-conditioned part of a coarse level's Z (the
+      // footprints' blur against the smoothness terms) half solved, and the transfer carries
+      // that to the next level: L-BFGS-B, preconditioned by the same diagonal, finishes it.
+      if (coarse && so.kind == SolverKind::kGaussNewton && opt.coarse_polish_iterations > 0) {
+        SolverOptions p = so;
+        p.kind = opt.wls_solver == SolverKind::kGaussNewton ? SolverKind::kLbfgsb : opt.wls_solver;
+        p.relative_decrease = opt.wls_relative_decrease;
+        p.max_iterations = opt.coarse_polish_iterations;
+        p.callback = [&](const IterationRecord& r) { return report("polish", 0, r); };
+        rep.polish = minimise(obj, d, t, bounds, p);
+      }
     } else {
       obj.hold_means(d, t);
       rep.solve = minimise(obj, d, t, bounds, opt.solver);

@@ -89,6 +89,7 @@ json parameters_json(const PlanOptions& o) {
           {"wls_rounds", o.wls_rounds},
           {"wls_judge_factor", o.wls_judge_factor},
           {"wls_max_iterations", o.wls_max_iterations},
+          {"coarse_polish_iterations", o.hierarchy().coarse_polish_iterations},
           {"wls_solver", std::string(solver_name(o.wls_solver_kind()))},
           {"coarse_max_iterations", o.hierarchy().coarse_max_iterations},
           {"cg_max_iterations", o.cg_max_iterations},
@@ -447,8 +448,11 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                       {"initial_time_s", l.initial_time_s},
                       {"correction", summary_json(l.correction)},
                       {"solve", summary_json(l.solve)},
+                      {"polish", summary_json(l.polish)},
                       {"seconds", l.seconds}});
     history.push_back({{"level", l.level}, {"phase", "solve"}, {"z", l.solve.history}});
+    if (!l.polish.history.empty())
+      history.push_back({{"level", l.level}, {"phase", "polish"}, {"z", l.polish.history}});
   }
   for (const WlsRound& w : r.hierarchy.wls) {
     wls.push_back({{"round", w.round},

@@ -298,6 +298,8 @@ bool PlanOptions::validate(std::string* error) const {
     why << "wls_solver must be lbfgsb, gauss-newton or descent, not none";
   } else if (wls_max_iterations < 0) {
     why << "wls_max_iterations must be >= 0, got " << wls_max_iterations;
+  } else if (coarse_polish_iterations < 0) {
+    why << "coarse_polish_iterations must be >= 0, got " << coarse_polish_iterations;
   } else if (!(relative_decrease < 1) || !std::isfinite(relative_decrease)) {
     why << "relative_decrease must be < 1 (negative: the solver's default), got " << relative_decrease;
   } else if (visibility != "embree" && visibility != "egl" && visibility != "brute-force") {
@@ -379,6 +381,7 @@ HierarchyOptions PlanOptions::hierarchy() const {
   h.solver.max_iterations = max_iterations >= 0 ? max_iterations : default_max_iterations(solver);
   h.solver.relative_decrease = relative_decrease >= 0 ? relative_decrease : default_relative_decrease(solver);
   h.wls_max_iterations = wls_max_iterations;
+  h.coarse_polish_iterations = solver == SolverKind::kGaussNewton ? coarse_polish_iterations : 0;
   h.solver.cg_max_iterations = cg_max_iterations;
   h.solver.cg_tolerance = cg_tolerance;
   // A coarse level starts the next one: 5 Gauss–Newton steps there gave the same final cover as

@@ -513,9 +513,12 @@ ReportHtmlSummary write_report_html(const std::string& dir, const PlanResult& r,
 
   h << "<h2>Convergence</h2>";
   std::vector<Stage> stages;
-  for (const LevelReport& l : r.hierarchy.levels)
+  for (const LevelReport& l : r.hierarchy.levels) {
     stages.push_back(
         {"level " + std::to_string(l.level + 1) + "/" + std::to_string(r.hierarchy.levels.size()), &l.solve.history});
+    if (!l.polish.history.empty())
+      stages.push_back({"level " + std::to_string(l.level + 1) + " L-BFGS-B", &l.polish.history});
+  }
   for (const WlsRound& w : r.hierarchy.wls)
     if (w.round > 0) stages.push_back({"weighted round " + std::to_string(w.round), &w.solve.history});
   const DistributionReport& dr = r.distribution;

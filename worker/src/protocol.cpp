@@ -81,8 +81,8 @@ bool validate(const JobDescription& m, std::string* why) {
     return fail(why, "job " + m.job_id + ": unknown solver '" + s.solver + "'");
   if (s.wls_solver != "lbfgsb" && s.wls_solver != "descent" && s.wls_solver != "gauss-newton")
     return fail(why, "job " + m.job_id + ": unknown solver of the weighted rounds '" + s.wls_solver + "'");
-  if (s.coarse_max_iterations < 0 || s.cg_max_iterations < 1 || !(s.cg_tolerance > 0 && s.cg_tolerance < 1) ||
-      !(s.wls_relative_decrease >= 0 && s.wls_relative_decrease < 1))
+  if (s.coarse_max_iterations < 0 || s.coarse_polish_iterations < 0 || s.cg_max_iterations < 1 ||
+      !(s.cg_tolerance > 0 && s.cg_tolerance < 1) || !(s.wls_relative_decrease >= 0 && s.wls_relative_decrease < 1))
     return fail(why, "job " + m.job_id + ": bad solver settings");
   if (s.visibility != "embree" && s.visibility != "egl")
     return fail(why, "job " + m.job_id + ": unknown visibility '" + s.visibility + "'");

@@ -72,6 +72,7 @@ PatchResult solve_patch(const JobContext& ctx, const PatchTask& task, const std:
     h.wls_max_iterations = s.wls_max_iterations;
     h.correction_iterations = s.correction_iterations;
     h.coarse_max_iterations = s.coarse_max_iterations;
+    h.coarse_polish_iterations = s.coarse_polish_iterations;
     h.wls_solver = parse_solver(s.wls_solver).value_or(SolverKind::kLbfgsb);
     h.wls_relative_decrease = s.wls_relative_decrease;
     h.solver.cg_max_iterations = s.cg_max_iterations;

@@ -39,6 +39,12 @@ struct HierarchyOptions {
   double wls_relative_decrease = 1e-5;
   /// Iteration limit of the levels coarser than the finest; < 0: solver.max_iterations.
   int coarse_max_iterations = -1;
+  /// After Gauss–Newton on a coarse level, this many iterations of wls_solver (L-BFGS-B when
+  /// that is Gauss–Newton too); 0: none.
+  int coarse_polish_iterations = 0;
+  /// The last level of this call is a coarse level solved alone (the coordinator's global coarse
+  /// level): the coarse iteration limit and polish apply to it (weighted rounds: wls_rounds).
+  bool last_is_coarse = false;
   double wls_weight_min = 0.1;  // clamp, × the mean weight
   double wls_weight_max = 10;
   int correction_iterations = 20;  // per-gun time correction after a transfer
@@ -75,6 +81,7 @@ struct LevelReport {
   double initial_time_s = 0;     // t* on the coarsest level
   SolverSummary correction;      // per-gun correction (finer levels)
   SolverSummary solve;
+  SolverSummary polish;  // after a Gauss–Newton solve of a coarse level (coarse_polish_iterations)
   double seconds = 0;
 };
 

@@ -78,11 +78,15 @@ struct PlanOptions {
   /// so Z_d and Z_t do not tie a face's guns to the other face's across a crease. 180: the
   /// paper's k nearest, whatever their direction.
   double neighbour_angle_deg = 40;
-  SolverKind solver = SolverKind::kGaussNewton;
+  /// L-BFGS-B by default. Gauss–Newton (docs/solvers.md) takes a third of its pair evaluations
+  /// on the B-pillar at the same errors, but left fandisk's dense mean at 1.07 % against 1.00 %.
+  SolverKind solver = SolverKind::kLbfgsb;
   /// Per solve; < 0: the solver's default (descent 500, lbfgsb 200, gauss-newton 20).
   int max_iterations = -1;
   /// The levels coarser than the finest; < 0: gauss-newton 5, the others max_iterations.
   int coarse_max_iterations = -1;
+  /// Gauss–Newton: L-BFGS-B iterations after it on each coarse level (docs/solvers.md).
+  int coarse_polish_iterations = 30;
   /// The weighted rounds' minimiser; empty: L-BFGS-B after gauss-newton, else `solver`.
   std::optional<SolverKind> wls_solver;
   /// Gauss–Newton's conjugate gradients per step, at most, and their relative residual.
@@ -92,7 +96,10 @@ struct PlanOptions {
   /// default (descent 1e-7 as SPEC §4 says, L-BFGS-B 1e-5).
   double relative_decrease = -1;
   int wls_rounds = 5;
-  int wls_max_iterations = 50;  // per weighted round (warm-started)
+  /// Per weighted round (warm-started). 40 after Gauss–Newton levels gave the B-pillar the same
+  /// errors with a fifth fewer evaluations in the rounds, but the ALSTOM part a dense mean of
+  /// 1.36 % against 1.19 % (another round kept): 50 for every solver (docs/solvers.md).
+  int wls_max_iterations = 50;
   /// The weighted rounds are judged on an independent point set of spacing
   /// sample_spacing_mm / wls_judge_factor: a round is kept while the interior maximum there
   /// improves. 0: judged at the samples, as the paper does (the solver then chases the samples'

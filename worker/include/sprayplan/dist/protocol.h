@@ -32,8 +32,9 @@ struct SolveSettings {
   std::int32_t max_iterations = 200;
   double relative_decrease = 1e-5;
   std::int32_t wls_rounds = 5, wls_max_iterations = 50, correction_iterations = 20;
-  std::int32_t coarse_max_iterations = 5;  // the levels coarser than the finest
-  std::string wls_solver = "lbfgsb";       // the weighted rounds' minimiser
+  std::int32_t coarse_max_iterations = 5;     // the levels coarser than the finest
+  std::int32_t coarse_polish_iterations = 0;  // L-BFGS-B after Gauss–Newton there
+  std::string wls_solver = "lbfgsb";          // the weighted rounds' minimiser
   double wls_relative_decrease = 1e-5;
   std::int32_t cg_max_iterations = 20;  // gauss-newton
   double cg_tolerance = 0.1;
