@@ -656,39 +656,37 @@ void Objective::smoothness_product(const Eigen::VectorXd& vd, const Eigen::Vecto
     }
 }
 
-void Objective::gauss_newton_product(const Eigen::VectorXd& vd, const Eigen::VectorXd& vt, Eigen::VectorXd& hd,
-                                     Eigen::VectorXd& ht) const {
+void Objective::gauss_newton_pass(Product mode, const Eigen::VectorXd& vd, const Eigen::VectorXd& vt,
+                                  Eigen::VectorXd& hd, Eigen::VectorXd& ht) const {
   const Index n = num_guns(), m = num_samples();
   hd.setZero(n);
   ht.setZero(n);
   if (n == 0) return;
   if (m > 0 && !lin_.empty()) {
-    jacobian_pass(Product::kMultiply, vd, vt);
+    jacobian_pass(mode, vd, vt);
     const double q = model_.flow_rate();
     const double scale = 2.0 * q * q / (m * s_mean_ * s_mean_);
+    // ∂A_i/∂d_j = Q ∂f_ij t_j: once in a product's column, squared on the diagonal.
+    const bool square = mode == Product::kDiagonal;
     for (Index j = 0; j < n; ++j) {
       ht[j] = scale * gun_t_[j];
-      hd[j] = scale * gun_d_[j] * lin_t_[j];
+      hd[j] = scale * gun_d_[j] * lin_t_[j] * (square ? lin_t_[j] : 1.0);
     }
   }
-  smoothness_product(vd, vt, hd, ht);
+  if (mode == Product::kDiagonal)
+    smoothness_diagonal(hd, ht);
+  else
+    smoothness_product(vd, vt, hd, ht);
+}
+
+void Objective::gauss_newton_product(const Eigen::VectorXd& vd, const Eigen::VectorXd& vt, Eigen::VectorXd& hd,
+                                     Eigen::VectorXd& ht) const {
+  gauss_newton_pass(Product::kMultiply, vd, vt, hd, ht);
 }
 
 void Objective::gauss_newton_diagonal(Eigen::VectorXd& hd, Eigen::VectorXd& ht) const {
-  const Index n = num_guns(), m = num_samples();
-  hd.setZero(n);
-  ht.setZero(n);
-  if (n == 0) return;
-  if (m > 0 && !lin_.empty()) {
-    jacobian_pass(Product::kDiagonal, hd, ht);
-    const double q = model_.flow_rate();
-    const double scale = 2.0 * q * q / (m * s_mean_ * s_mean_);
-    for (Index j = 0; j < n; ++j) {
-      ht[j] = scale * gun_t_[j];
-      hd[j] = scale * gun_d_[j] * lin_t_[j] * lin_t_[j];
-    }
-  }
-  smoothness_diagonal(hd, ht);
+  const Eigen::VectorXd none;  // the diagonal multiplies nothing
+  gauss_newton_pass(Product::kDiagonal, none, none, hd, ht);
 }
 
 void Objective::curvature_diagonal(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd& hd,

@@ -135,6 +135,8 @@ class Objective {
   // u_i = Σ_j (f_ij vt_j + ∂f_ij t_j vd_j) (kMultiply), or Σ_i w_i f_ij² and Σ_i w_i ∂f_ij²
   // (kDiagonal), into gun_t_ and gun_d_.
   void jacobian_pass(Product mode, const Eigen::VectorXd& vd, const Eigen::VectorXd& vt) const;
+  void gauss_newton_pass(Product mode, const Eigen::VectorXd& vd, const Eigen::VectorXd& vt, Eigen::VectorXd& hd,
+                         Eigen::VectorXd& ht) const;
   void smoothness_diagonal(Eigen::VectorXd& hd, Eigen::VectorXd& ht) const;
   void smoothness_product(const Eigen::VectorXd& vd, const Eigen::VectorXd& vt, Eigen::VectorXd& hd,
                           Eigen::VectorXd& ht) const;
