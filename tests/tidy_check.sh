@@ -15,12 +15,13 @@ cd "$(dirname "$0")/.."
 src=$(pwd)
 [[ -f $build/compile_commands.json ]] || { echo "tidy_check: no $build/compile_commands.json" >&2; exit 1; }
 
-# Sources of the project in the compile commands (generated DDS code lives in the build folder).
+# Sources of the project in the compile commands, not the generated DDS code in the build folder
+# (which may sit inside the checkout: fastcdr's headers do not parse under clang).
 mapfile -t all < <(python3 -c '
 import json, sys
-src = sys.argv[2] + "/"
-seen = sorted({e["file"] for e in json.load(open(sys.argv[1])) if e["file"].startswith(src)})
-print("\n".join(seen))' "$build/compile_commands.json" "$src")
+src, build = sys.argv[2] + "/", sys.argv[3] + "/"
+seen = sorted({e["file"] for e in json.load(open(sys.argv[1])) if e["file"].startswith(src) and not e["file"].startswith(build)})
+print("\n".join(seen))' "$build/compile_commands.json" "$src" "$build")
 
 files=("${all[@]}")
 if [[ $mode != --all ]]; then

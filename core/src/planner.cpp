@@ -384,8 +384,9 @@ HierarchyOptions PlanOptions::hierarchy() const {
   h.coarse_polish_iterations = solver == SolverKind::kGaussNewton ? coarse_polish_iterations : 0;
   h.solver.cg_max_iterations = cg_max_iterations;
   h.solver.cg_tolerance = cg_tolerance;
-  // A coarse level starts the next one: 5 Gauss–Newton steps there gave the same final cover as
-  // solving it out (docs/solvers.md). The other solvers keep their whole limit there, as before.
+  // A coarse level starts the next one: 5 Gauss–Newton steps there, then the polish, gave the
+  // final figures that solving it out gave (docs/solvers.md). The other solvers keep their whole
+  // limit there, as before.
   h.coarse_max_iterations = coarse_max_iterations >= 0           ? coarse_max_iterations
                             : solver == SolverKind::kGaussNewton ? 5
                                                                  : h.solver.max_iterations;
