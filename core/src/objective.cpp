@@ -233,22 +233,19 @@ double Objective::data_term(const Eigen::VectorXd& a) const {
   return s / m;
 }
 
-double Objective::smoothness(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd* gd,
-                             Eigen::VectorXd* gt, double* zd, double* zt) const {
+void Objective::smoothing_residuals(const Eigen::VectorXd& d, const Eigen::VectorXd& t, bool offset,
+                                    Eigen::VectorXd& ed, Eigen::VectorXd& et) const {
   const Index n = num_guns();
   const int k = nb_.k;
-  if (n == 0) {
-    *zd = *zt = 0;
-    return 0;
-  }
-  Eigen::VectorXd ed(n), et(n);
+  ed.resize(n);
+  et.resize(n);
   for (Index j = 0; j < n; ++j) {
     // A gun with no neighbour (none alike across a crease) has no smoothness term, not a pull to 0.
     if (nb_.index[static_cast<size_t>(j) * k] < 0) {
       ed[j] = et[j] = 0;
       continue;
     }
-    double dint = c_d0_[j], tint = 0;
+    double dint = offset ? c_d0_[j] : 0.0, tint = 0;
     for (int q = 0; q < k; ++q) {
       const size_t r = static_cast<size_t>(j) * k + q;
       const Index l = nb_.index[r];
@@ -259,23 +256,40 @@ double Objective::smoothness(const Eigen::VectorXd& d, const Eigen::VectorXd& t,
     ed[j] = d[j] - dint;
     et[j] = t[j] - tint;
   }
+}
+
+void Objective::add_smoothing_transpose(double sd, double st, const Eigen::VectorXd& ed, const Eigen::VectorXd& et,
+                                        Eigen::VectorXd& gd, Eigen::VectorXd& gt) const {
+  const Index n = num_guns();
+  const int k = nb_.k;
+  for (Index j = 0; j < n; ++j) {
+    gd[j] += sd * ed[j];
+    gt[j] += st * et[j];
+  }
+  for (Index j = 0; j < n; ++j)
+    for (int q = 0; q < k; ++q) {
+      const size_t r = static_cast<size_t>(j) * k + q;
+      const Index l = nb_.index[r];
+      if (l < 0) continue;
+      gd[l] -= sd * w_dnormal_[r] * ed[j];
+      gt[l] -= st * nb_.weight[r] * et[j];
+    }
+}
+
+double Objective::smoothness(const Eigen::VectorXd& d, const Eigen::VectorXd& t, Eigen::VectorXd* gd,
+                             Eigen::VectorXd* gt, double* zd, double* zt) const {
+  const Index n = num_guns();
+  if (n == 0) {
+    *zd = *zt = 0;
+    return 0;
+  }
+  Eigen::VectorXd ed, et;
+  smoothing_residuals(d, t, true, ed, et);
   *zd = ed.squaredNorm() / (n * d_mean_ * d_mean_);
   *zt = et.squaredNorm() / (n * t_mean_ * t_mean_);
   if (gd && gt) {
     // ∂/∂x of (1/N) Σ_j (e_j/mean)² with e = (I − W) x: (2/(N mean²)) (I − W)ᵀ e.
-    const double sd = 2.0 * cd_ / (n * d_mean_ * d_mean_), st = 2.0 * ct_ / (n * t_mean_ * t_mean_);
-    for (Index j = 0; j < n; ++j) {
-      (*gd)[j] += sd * ed[j];
-      (*gt)[j] += st * et[j];
-    }
-    for (Index j = 0; j < n; ++j)
-      for (int q = 0; q < k; ++q) {
-        const size_t r = static_cast<size_t>(j) * k + q;
-        const Index l = nb_.index[r];
-        if (l < 0) continue;
-        (*gd)[l] -= sd * w_dnormal_[r] * ed[j];
-        (*gt)[l] -= st * nb_.weight[r] * et[j];
-      }
+    add_smoothing_transpose(2.0 * cd_ / (n * d_mean_ * d_mean_), 2.0 * ct_ / (n * t_mean_ * t_mean_), ed, et, *gd, *gt);
   }
   return cd_ * *zd + ct_ * *zt;
 }
@@ -625,35 +639,9 @@ void Objective::smoothness_product(const Eigen::VectorXd& vd, const Eigen::Vecto
   // (2 C/(N mean²)) (I − W)ᵀ(I − W) v: the smoothness terms are quadratic, this is exact.
   const Index n = num_guns();
   if (n == 0) return;
-  const int k = nb_.k;
-  const double sd = 2.0 * cd_ / (n * d_mean_ * d_mean_), st = 2.0 * ct_ / (n * t_mean_ * t_mean_);
-  Eigen::VectorXd ed(n), et(n);
-  for (Index j = 0; j < n; ++j) {
-    if (nb_.index[static_cast<size_t>(j) * k] < 0) {
-      ed[j] = et[j] = 0;
-      continue;
-    }
-    double dint = 0, tint = 0;
-    for (int q = 0; q < k; ++q) {
-      const size_t r = static_cast<size_t>(j) * k + q;
-      const Index l = nb_.index[r];
-      if (l < 0) continue;
-      dint += w_dnormal_[r] * vd[l];
-      tint += nb_.weight[r] * vt[l];
-    }
-    ed[j] = sd * (vd[j] - dint);
-    et[j] = st * (vt[j] - tint);
-  }
-  hd += ed;
-  ht += et;
-  for (Index j = 0; j < n; ++j)
-    for (int q = 0; q < k; ++q) {
-      const size_t r = static_cast<size_t>(j) * k + q;
-      const Index l = nb_.index[r];
-      if (l < 0) continue;
-      hd[l] -= w_dnormal_[r] * ed[j];
-      ht[l] -= nb_.weight[r] * et[j];
-    }
+  Eigen::VectorXd ed, et;
+  smoothing_residuals(vd, vt, false, ed, et);
+  add_smoothing_transpose(2.0 * cd_ / (n * d_mean_ * d_mean_), 2.0 * ct_ / (n * t_mean_ * t_mean_), ed, et, hd, ht);
 }
 
 void Objective::gauss_newton_pass(Product mode, const Eigen::VectorXd& vd, const Eigen::VectorXd& vt,

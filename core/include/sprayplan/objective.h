@@ -137,6 +137,13 @@ class Objective {
   void jacobian_pass(Product mode, const Eigen::VectorXd& vd, const Eigen::VectorXd& vt) const;
   void gauss_newton_pass(Product mode, const Eigen::VectorXd& vd, const Eigen::VectorXd& vt, Eigen::VectorXd& hd,
                          Eigen::VectorXd& ht) const;
+  // e = (I − W) x per block, minus the bases' offset c_d0 in the distance block when `offset`
+  // (Z_d's residual; without it, the linear part its Hessian is made of).
+  void smoothing_residuals(const Eigen::VectorXd& d, const Eigen::VectorXd& t, bool offset, Eigen::VectorXd& ed,
+                           Eigen::VectorXd& et) const;
+  // g += (I − W)ᵀ (s·e), per block.
+  void add_smoothing_transpose(double sd, double st, const Eigen::VectorXd& ed, const Eigen::VectorXd& et,
+                               Eigen::VectorXd& gd, Eigen::VectorXd& gt) const;
   void smoothness_diagonal(Eigen::VectorXd& hd, Eigen::VectorXd& ht) const;
   void smoothness_product(const Eigen::VectorXd& vd, const Eigen::VectorXd& vt, Eigen::VectorXd& hd,
                           Eigen::VectorXd& ht) const;
