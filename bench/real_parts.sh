@@ -3,7 +3,8 @@
 # default options, checks each run with recompute_check, and prints one table.
 #
 #   bench/real_parts.sh [OUT]      (default out/real_parts; BIN=folder of sprayplan and
-#                                   recompute_check, default build/bin; POINTS=20000)
+#                                   recompute_check, default build/bin; POINTS=20000;
+#                                   PLAN_ARGS=more plan options, e.g. "--solver gauss-newton")
 #
 # Scales (../shared/data/README.md): anchor_dense ×200, fandisk ×300, ALSTOM_TEST4 as is (mm);
 # DTC-scaled.stl is a 6.3 m hull in metres: run at ×100 (a 0.63 m model), not ×1000, which would
@@ -43,7 +44,8 @@ for entry in "${parts[@]}"; do
   fi
   echo "real_parts: $name ..." >&2
   start=$(date +%s%N)
-  if ! "$bin/sprayplan" plan "$mesh" -o "$dir" --unit-scale "$scale" --quiet >"$dir.log" 2>&1; then
+  # shellcheck disable=SC2086  # PLAN_ARGS: words for every plan's command line
+  if ! "$bin/sprayplan" plan "$mesh" -o "$dir" --unit-scale "$scale" --quiet ${PLAN_ARGS:-} >"$dir.log" 2>&1; then
     echo "real_parts: $name: sprayplan plan failed: $(tail -1 "$dir.log")" >&2
     echo "$name $mesh $dir - failed" >>"$out/runs.txt"
     continue
