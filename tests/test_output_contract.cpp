@@ -70,6 +70,16 @@ void check_contract(const std::string& out, double target_mm, double d_min, doub
   EXPECT_EQ(r["counts"]["triangles"].get<long>(), r["workpiece"]["triangles"].get<long>());
   ASSERT_TRUE(r["timings_s"].is_object());
   for (const auto& [k, v] : r["timings_s"].items()) EXPECT_TRUE(v.is_number() && v.get<double>() >= 0) << k;
+  // The peak resident memory when each phase ended: a process of this size holds some MiB, and
+  // no phase's figure can exceed the process's own peak.
+  ASSERT_TRUE(r["peak_resident_mib"].is_object());
+  const double process_mib = r["peak_resident_mib"]["process"].get<double>();
+  EXPECT_GT(process_mib, 1);
+  EXPECT_TRUE(r["peak_resident_mib"].contains("sampling"));
+  for (const auto& [k, v] : r["peak_resident_mib"].items()) {
+    EXPECT_GT(v.get<double>(), 1) << k;
+    EXPECT_LE(v.get<double>(), process_mib) << k;
+  }
   EXPECT_TRUE(r["objective_history"].is_array());
   const json& p = r["parameters"];
   for (const char* k : {"target_mm", "distance_min_mm", "distance_max_mm", "sample_spacing_mm", "gun_spacing_mm",

@@ -341,9 +341,10 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& requested, const Progr
   r.hierarchy.levels.push_back(global);
   r.guns = GunState{finest.base, finest.direction, d, t, finest.interval};
   r.on_strip = finest.on_strip;
-  r.timings_s.emplace_back("decomposition", dr.decomposition_s);
-  r.timings_s.emplace_back("patches", dr.patches_s);
-  r.timings_s.emplace_back("global descent", dr.global_descent_s);
+  // Told after the run: the peak now is the run's, not theirs.
+  r.add_timing("decomposition", dr.decomposition_s, false);
+  r.add_timing("patches", dr.patches_s, false);
+  r.add_timing("global descent", dr.global_descent_s, false);
   finish_plan(r, *setup.backend, progress);
 
   // Per-patch errors and the seam band, on the final coating.

@@ -15,6 +15,7 @@
 #include "sprayplan/colour_scale.h"
 #include "sprayplan/error.h"
 #include "sprayplan/report_html.h"
+#include "sprayplan/resident_memory.h"
 
 namespace sprayplan {
 
@@ -434,6 +435,10 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
   }
   timings["total"] = total;
   rep["timings_s"] = timings;
+  json peaks = json::object();
+  for (const auto& [name, mib] : r.peak_resident_mib) peaks[name] = mib;
+  peaks["process"] = peak_resident_mib();
+  rep["peak_resident_mib"] = peaks;
 
   json history = json::array(), levels = json::array(), wls = json::array();
   for (const LevelReport& l : r.hierarchy.levels) {

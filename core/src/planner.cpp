@@ -14,6 +14,7 @@
 #include "sprayplan/mesh_io.h"
 #include "sprayplan/random.h"
 #include "sprayplan/reach.h"
+#include "sprayplan/resident_memory.h"
 #include "sprayplan/stopwatch.h"
 #include "sprayplan/subdivision.h"
 #include "sprayplan/surface_query.h"
@@ -47,7 +48,7 @@ struct Timer {
   PlanResult& r;
   std::string name;
   Clock::time_point t0 = Clock::now();
-  ~Timer() { r.timings_s.emplace_back(name, seconds_since(t0)); }
+  ~Timer() { r.add_timing(name, seconds_since(t0)); }
 };
 
 EvaluatedPoints make_point_set(const PlanResult& r, double spacing, std::uint64_t stream, int iterations) {
@@ -261,6 +262,11 @@ PlanResult start(Mesh mesh, const PlanOptions& o) {
 }
 
 }  // namespace
+
+void PlanResult::add_timing(const std::string& phase, double seconds, bool at_its_end) {
+  timings_s.emplace_back(phase, seconds);
+  if (at_its_end) peak_resident_mib.emplace_back(phase, sprayplan::peak_resident_mib());
+}
 
 bool PlanOptions::validate(std::string* error) const {
   std::ostringstream why;
@@ -582,8 +588,8 @@ PlanResult plan(Mesh mesh, const PlanOptions& o, const ProgressFn& progress) {
     r.hierarchy = solve_hierarchy(*r.model, solved, setup.levels, visibility, r.options.hierarchy(), progress, nullptr,
                                   judge ? &*judge : nullptr);
     const double total = seconds_since(t0);
-    r.timings_s.emplace_back("visibility", visibility_seconds);
-    r.timings_s.emplace_back("optimisation", total - visibility_seconds);
+    r.add_timing("visibility", visibility_seconds);
+    r.add_timing("optimisation", total - visibility_seconds);
   }
   r.guns = r.hierarchy.guns;
   r.on_strip = setup.levels.back().on_strip;

@@ -248,6 +248,11 @@ struct PlanResult {
   double deposited_volume_mm3 = 0;                        // ∫ A dA over the workpiece (from the densest point set)
   double transfer_efficiency = 0;                         // deposited / (Q·Σt)
   std::vector<std::pair<std::string, double>> timings_s;  // in phase order
+  // The process's peak resident memory (MiB) when a phase of timings_s ended: it only grows, so
+  // a phase whose figure rises above the one before it set the new peak.
+  std::vector<std::pair<std::string, double>> peak_resident_mib;
+  /// Appends to timings_s and, where `at_its_end` (the phase has just ended), to peak_resident_mib.
+  void add_timing(const std::string& phase, double seconds, bool at_its_end = true);
   std::vector<std::string> warnings;
   DistributionReport distribution;
 };
