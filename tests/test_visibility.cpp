@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <numbers>
 
 #include "sprayplan/coating.h"
@@ -74,6 +75,74 @@ TEST(Visibility, ConeQueryMatchesBruteForceOnCurvedParts) {
     EXPECT_TRUE(same_pairs(brute, fast)) << shape_name(shape);
     EXPECT_GT(brute.size(), 10 * s.base.rows()) << shape_name(shape);
   }
+}
+
+TEST(Visibility, PointsInLeafOrderAreTheirOwnLeafOrderAndQueriesStayExact) {
+  ShapeOptions so;
+  so.edge_length_mm = 5;
+  const Scene s = make_scene(generate_shape(Shape::kSaddle, so), 3, 9);
+  const SampleIndex index(s.samples.position, s.samples.normal);
+  const std::vector<Index>& order = index.leaf_order();
+  const Index m = s.samples.size();
+  ASSERT_EQ(static_cast<Index>(order.size()), m);
+  std::vector<Index> sorted = order;
+  std::sort(sorted.begin(), sorted.end());
+  for (Index i = 0; i < m; ++i) ASSERT_EQ(sorted[static_cast<size_t>(i)], i) << "leaf order is a permutation";
+  // The sampler numbers its points by face, not by place: its order is not the leaf order.
+  std::int64_t moved = 0;
+  for (Index i = 0; i < m; ++i) moved += order[static_cast<size_t>(i)] != i;
+  EXPECT_GT(moved, m / 2);
+  Points p(m, 3), n(m, 3);
+  for (Index k = 0; k < m; ++k) {
+    p.row(k) = s.samples.position.row(order[static_cast<size_t>(k)]);
+    n.row(k) = s.samples.normal.row(order[static_cast<size_t>(k)]);
+  }
+  // Renumbered so, a new index has the same leaves, each of consecutive numbers: its leaf order
+  // is the identity, which is what lets its queries come out ascending with no sort.
+  const SampleIndex renumbered(p, n);
+  for (Index k = 0; k < m; ++k) ASSERT_EQ(renumbered.leaf_order()[static_cast<size_t>(k)], k);
+  const VisibilityOptions opt;
+  const PairSet brute = brute_force_candidates(p, n, s.base, s.dir, opt);
+  std::vector<Index> list;
+  for (Index j = 0; j < s.base.rows(); ++j) {
+    list.clear();
+    renumbered.cone_candidates(s.base.row(j).transpose(), s.dir.row(j).transpose(), opt.distance_min_mm,
+                               opt.distance_max_mm, std::cos(opt.opening_angle_deg * std::numbers::pi / 180), list);
+    ASSERT_EQ(list, std::vector<Index>(brute.samples.begin() + brute.offsets[j],
+                                       brute.samples.begin() + brute.offsets[j + 1]))
+        << "gun " << j;
+  }
+  EXPECT_GT(brute.size(), 10 * s.base.rows());
+}
+
+TEST(Visibility, ChunksOfGunsGiveTheSamePairsAsOneCallPerGunRange) {
+  // More guns than the first chunk (2,048) holds: the pairs must not depend on how the guns
+  // are cut into chunks, so one call over all equals calls over any split of the guns.
+  ShapeOptions so;
+  so.edge_length_mm = 5;
+  const Scene s = make_scene(generate_shape(Shape::kSaddle, so), 4, 2.5);
+  ASSERT_GT(s.base.rows(), 5000);
+  const VisibilityOptions opt;
+  const SampleIndex index(s.samples.position, s.samples.normal);
+  auto embree = make_embree_backend(s.mesh);
+  VisibilitySummary all;
+  const PairSet whole = compute_visibility(index, s.base, s.dir, s.d, opt, *embree, &all);
+  PairSet pieces;
+  std::int64_t candidates = 0;
+  for (const auto& [a, b] : {std::pair<Index, Index>{0, 777}, {777, 3001}, {3001, s.base.rows()}}) {
+    VisibilitySummary sum;
+    const PairSet part = compute_visibility(index, s.base.middleRows(a, b - a), s.dir.middleRows(a, b - a),
+                                            s.d.segment(a, b - a), opt, *embree, &sum);
+    for (Index j = 0; j < part.num_guns(); ++j) {
+      pieces.samples.insert(pieces.samples.end(), part.samples.begin() + part.offsets[j],
+                            part.samples.begin() + part.offsets[j + 1]);
+      pieces.offsets.push_back(static_cast<std::int64_t>(pieces.samples.size()));
+    }
+    candidates += sum.candidates;
+  }
+  EXPECT_TRUE(same_pairs(whole, pieces));
+  EXPECT_EQ(all.candidates, candidates);
+  EXPECT_GT(whole.size(), 20 * s.base.rows());
 }
 
 TEST(Visibility, ConeHasNoLengthLimitPastAStep) {
@@ -209,7 +278,7 @@ TEST(Visibility, TransposeListsEveryPairOnce) {
   const SampleIndex index(s.samples.position, s.samples.normal);
   auto embree = make_embree_backend(s.mesh);
   const PairSet p = compute_visibility(index, s.base, s.dir, s.d, VisibilityOptions{}, *embree);
-  const PairsBySample t = transpose(p, s.samples.size());
+  const PairsBySample t = transpose(p, s.samples.size(), true);
   ASSERT_EQ(t.offsets.back(), p.size());
   std::vector<int> seen(static_cast<size_t>(p.size()), 0);
   for (Index i = 0; i < s.samples.size(); ++i)

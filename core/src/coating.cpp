@@ -4,8 +4,12 @@ namespace sprayplan {
 
 Eigen::VectorXd simulate_thickness(const DepositionModel& model, const Points& positions, const Points& normals,
                                    const GunState& guns, const PairSet& pairs) {
+  return simulate_thickness(model, positions, normals, guns, transpose(pairs, static_cast<Index>(positions.rows())));
+}
+
+Eigen::VectorXd simulate_thickness(const DepositionModel& model, const Points& positions, const Points& normals,
+                                   const GunState& guns, const PairsBySample& by_sample) {
   const Index m = static_cast<Index>(positions.rows());
-  const PairsBySample by_sample = transpose(pairs, m);
   const Points g = guns.positions();
   const Points axes = -guns.direction;
   Eigen::VectorXd a = Eigen::VectorXd::Zero(m);

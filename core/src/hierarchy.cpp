@@ -6,6 +6,7 @@
 #include <optional>
 #include <sstream>
 
+#include "sprayplan/coating.h"
 #include "sprayplan/neighbours.h"
 #include "sprayplan/reach.h"
 #include "sprayplan/statistics.h"
@@ -184,11 +185,8 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     }
     // The paper's start and the transferred distances, inside each gun's own interval.
     for (Index j = 0; j < n; ++j) d[j] = std::clamp(d[j], bounds.lo(j), bounds.hi(j));
-    const PairSet pairs = visibility(level, d, &rep.visibility);
+    PairSet pairs = visibility(level, d, &rep.visibility);
     rep.pairs = pairs.size();
-    Objective obj(model, samples.position, samples.normal, S, level.base, level.direction, pairs, opt.objective);
-    if (samples.background_mm) obj.set_background(*samples.background_mm);
-    if (samples.importance) obj.scale_importance(*samples.importance);
     std::vector<std::uint8_t> reach = reachable_samples(
         model, samples.position, samples.normal, level.base, level.direction, bounds.d_lo, bounds.d_hi, bounds.d_min,
         bounds.d_max, pairs, opt.reach_min_fraction * nominal_influence(model, d_mid));
@@ -199,6 +197,11 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
       for (Index i = 0; i < S.size(); ++i)
         if (!(S[i] > 0)) reach[static_cast<size_t>(i)] = any[static_cast<size_t>(i)];
     }
+    // The objective keeps the level's one copy of its pairs.
+    Objective obj(model, samples.position, samples.normal, S, level.base, level.direction, std::move(pairs),
+                  opt.objective);
+    if (samples.background_mm) obj.set_background(*samples.background_mm);
+    if (samples.importance) obj.scale_importance(*samples.importance);
     rep.unreached_samples = static_cast<Index>(std::count(reach.begin(), reach.end(), 0));
     // Unreachable samples add a constant to Z_e that no gun can lower; left in, it would only
     // blunt the relative stopping test. They weigh nothing.
@@ -254,7 +257,8 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
     if (l == nlev - 1) {
       const int rounds = solving ? opt.wls_rounds : 0;
       RoundJudge judge_round;
-      std::optional<Objective> jobj;
+      PairsBySample jby;
+      std::int64_t jpairs_size = 0, judge_evaluations = 0;
       std::vector<std::uint8_t> judged;
       if (judge && rounds > 0) {
         // Pairs over each gun's whole interval (as the samples'), so they hold for every round.
@@ -266,17 +270,25 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
         for (size_t i = 0; i < judged.size(); ++i)
           judged[i] = jreach[i] && judge->interior[i] && judge->target_mm[static_cast<Index>(i)] > 0;
         if (std::find(judged.begin(), judged.end(), 1) != judged.end()) {
-          jobj.emplace(model, judge->position, judge->normal, judge->target_mm, level.base, level.direction,
-                       std::move(jpairs), opt.objective);
+          // The judge only needs the thickness, a few times: its pairs by sample (4 bytes each)
+          // and the exact influence, not an Objective's kernel (24 to 40 bytes a pair). With
+          // 2.25 times the samples' pairs it had set the whole run's peak memory.
+          jpairs_size = jpairs.size();
+          jby = transpose(jpairs, static_cast<Index>(judge->position.rows()));
+          jpairs = PairSet();
           judge_round = [&](const Eigen::VectorXd& dd, const Eigen::VectorXd& tt) {
-            return error_stats(relative_errors(jobj->thickness(dd, tt), judge->target_mm), judged);
+            judge_evaluations += jpairs_size;
+            const GunState guns{level.base, level.direction, dd, tt};
+            return error_stats(
+                relative_errors(simulate_thickness(model, judge->position, judge->normal, guns, jby), judge->target_mm),
+                judged);
           };
         }
       }
       WlsOutcome w = weighted_rounds(
           obj, d, t, interior, level_weights, rep.solve, rounds, opt, bounds,
           [&](int round, const IterationRecord& r) { return report("wls", round, r); }, judge_round);
-      if (jobj) result.pair_evaluations += jobj->pair_evaluations();
+      result.pair_evaluations += judge_evaluations;
       result.wls = std::move(w.rounds);
       result.kept_round = w.kept_round;
       result.weights = std::move(w.weights);

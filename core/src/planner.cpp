@@ -51,13 +51,34 @@ struct Timer {
   ~Timer() { r.add_timing(name, seconds_since(t0)); }
 };
 
+/// The points renumbered in a SampleIndex's leaf order: every cone query over them then comes
+/// out ascending as found, with no sort (visibility.h). samples.csv and dense.csv list them so.
+SurfacePoints in_leaf_order(const SurfacePoints& p) {
+  const SampleIndex index(p.position, p.normal);
+  const std::vector<Index>& order = index.leaf_order();
+  const Index n = p.size();
+  SurfacePoints q;
+  q.position.resize(n, 3);
+  q.normal.resize(n, 3);
+  q.barycentric.resize(p.barycentric.rows() == n ? n : 0, 3);
+  q.face.resize(p.face.size() == static_cast<size_t>(n) ? static_cast<size_t>(n) : 0);
+  for (Index k = 0; k < n; ++k) {
+    const Index i = order[static_cast<size_t>(k)];
+    q.position.row(k) = p.position.row(i);
+    q.normal.row(k) = p.normal.row(i);
+    if (q.barycentric.rows() == n) q.barycentric.row(k) = p.barycentric.row(i);
+    if (!q.face.empty()) q.face[static_cast<size_t>(k)] = p.face[static_cast<size_t>(i)];
+  }
+  return q;
+}
+
 EvaluatedPoints make_point_set(const PlanResult& r, double spacing, std::uint64_t stream, int iterations) {
   EvaluatedPoints e;
   TurkOptions t;
   t.spacing_mm = spacing;
   t.seed = derive_seed(r.options.seed, stream);
   t.iterations = iterations;
-  e.points = distribute_points(r.mesh, r.topology, t);
+  e.points = in_leaf_order(distribute_points(r.mesh, r.topology, t));
   e.target_mm = targets_at(r.mesh, e.points, r.options.target_mm);
   e.masked = masked_points(r.mesh, e.points);
   for (Index i = 0; i < e.points.size(); ++i)
@@ -68,25 +89,80 @@ EvaluatedPoints make_point_set(const PlanResult& r, double spacing, std::uint64_
   return e;
 }
 
+/// Thickness and reach at points under the final guns: the pairs from each gun's whole interval
+/// with occlusion from its final position (the pairs that decide reachability; the thickness is
+/// the same as from the final cones alone, since f tests the cone and the facing at the current
+/// distance).
+struct PointCover {
+  Eigen::VectorXd thickness_mm;
+  std::vector<std::uint8_t> reachable;
+  std::int64_t pairs = 0;
+};
+
+PointCover cover_points(const PlanResult& r, const Points& pos, const Points& nrm, OcclusionBackend& backend,
+                        const VisibilityOptions& vis) {
+  const Index m = static_cast<Index>(pos.rows());
+  PointCover c;
+  c.thickness_mm = Eigen::VectorXd::Zero(m);
+  c.reachable.assign(static_cast<size_t>(m), 0);
+  if (m == 0) return c;
+  const PlanOptions& o = r.options;
+  const double d_mid = 0.5 * (o.distance_min_mm + o.distance_max_mm);
+  const double min_influence = o.min_reach_pct / 100 * nominal_influence(*r.model, d_mid);
+  // A compact patch of points at a time, so that only its pairs are held: a point's thickness
+  // and reach depend on its own pairs alone, and those do not depend on the patch. The patches
+  // are subtrees of one SampleIndex over all points (halved as SampleIndex::build halves), so
+  // each patch's own index has its leaves and its queries need no sort. The first patch has
+  // about kProbe points; the pairs per point seen so far size the rest to about kChunkPairs.
+  constexpr std::int64_t kChunkPairs = std::int64_t{1} << 24;
+  constexpr Index kProbe = 4096, kLeaf = 8;
+  const std::vector<Index> order = SampleIndex(pos, nrm).leaf_order();
+  double per_point = 0;
+  Index done = 0;
+  std::vector<std::pair<Index, Index>> todo{{0, m}};
+  while (!todo.empty()) {
+    const auto [a, b] = todo.back();
+    todo.pop_back();
+    const Index len = b - a;
+    const bool large = done == 0 ? len > kProbe : per_point * static_cast<double>(len) > kChunkPairs;
+    if (len > kLeaf && large) {
+      todo.emplace_back(a + len / 2, b);
+      todo.emplace_back(a, a + len / 2);
+      continue;
+    }
+    Points cp(len, 3), cn(len, 3);
+    for (Index k = 0; k < len; ++k) {
+      cp.row(k) = pos.row(order[static_cast<size_t>(a) + static_cast<size_t>(k)]);
+      cn.row(k) = nrm.row(order[static_cast<size_t>(a) + static_cast<size_t>(k)]);
+    }
+    const SampleIndex index(cp, cn);
+    const PairSet pairs = compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend,
+                                             nullptr, r.guns.interval);
+    const Eigen::VectorXd thickness = simulate_thickness(*r.model, cp, cn, r.guns, pairs);
+    const std::vector<std::uint8_t> reach =
+        reachable_samples(*r.model, cp, cn, r.guns.base, r.guns.direction, r.guns.interval.lo_mm, r.guns.interval.hi_mm,
+                          o.distance_min_mm, o.distance_max_mm, pairs, min_influence, &r.guns.distance_mm);
+    for (Index k = 0; k < len; ++k) {
+      const Index i = order[static_cast<size_t>(a) + static_cast<size_t>(k)];
+      c.thickness_mm[i] = thickness[k];
+      c.reachable[static_cast<size_t>(i)] = reach[static_cast<size_t>(k)];
+    }
+    c.pairs += pairs.size();
+    done += len;
+    per_point = std::max(1.0, static_cast<double>(c.pairs)) / static_cast<double>(done);
+  }
+  return c;
+}
+
 /// Coating, errors and statistics of a point set under the final guns, with the visibility at
 /// the guns' final distances.
 void evaluate_points(PlanResult& r, EvaluatedPoints& e, OcclusionBackend& backend, const VisibilityOptions& vis) {
-  const SampleIndex index(e.points.position, e.points.normal);
-  // Candidates over each gun's whole interval, occlusion from its final position: the pairs
-  // that decide reachability. The thickness is the same as from the final cones alone, since
-  // f tests the cone and the facing at the current distance.
-  const PairSet pairs = compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend,
-                                           nullptr, r.guns.interval);
-  e.pairs = pairs.size();
-  e.thickness_mm = simulate_thickness(*r.model, e.points.position, e.points.normal, r.guns, pairs);
+  PointCover c = cover_points(r, e.points.position, e.points.normal, backend, vis);
+  e.pairs = c.pairs;
+  e.thickness_mm = std::move(c.thickness_mm);
+  e.reachable = std::move(c.reachable);
   e.rel_error = relative_errors(e.thickness_mm, e.target_mm);
   const Index m = e.points.size();
-  const PlanOptions& o = r.options;
-  const double d_mid = 0.5 * (o.distance_min_mm + o.distance_max_mm);
-  e.reachable =
-      reachable_samples(*r.model, e.points.position, e.points.normal, r.guns.base, r.guns.direction,
-                        r.guns.interval.lo_mm, r.guns.interval.hi_mm, o.distance_min_mm, o.distance_max_mm, pairs,
-                        o.min_reach_pct / 100 * nominal_influence(*r.model, d_mid), &r.guns.distance_mm);
   // Masked surface is judged by its deposit alone (MaskDeposit): it needs no gun.
   std::vector<std::uint8_t> coated = e.reachable;
   for (Index i = 0; i < m; ++i) coated[i] = e.reachable[i] && !e.masked[i];
@@ -196,11 +272,9 @@ void finish_plan(PlanResult& r, OcclusionBackend& backend, const ProgressFn& pro
     c.face_parent = std::move(sub.face_parent);
     c.max_edge_mm = so.max_edge_mm;
     c.complete = sub.complete;
-    const Points pos = c.mesh.vertices, nrm = vertex_normals(c.mesh);
-    const SampleIndex index(pos, nrm);
-    const PairSet pairs = compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend,
-                                             nullptr, r.guns.interval);
-    c.thickness_mm = simulate_thickness(*r.model, pos, nrm, r.guns, pairs);
+    const Points nrm = vertex_normals(c.mesh);
+    PointCover cover = cover_points(r, c.mesh.vertices, nrm, backend, vis);
+    c.thickness_mm = std::move(cover.thickness_mm);
     c.target_mm =
         c.mesh.has_target() ? c.mesh.vertex_target_mm : Eigen::VectorXd::Constant(c.mesh.num_vertices(), o.target_mm);
     const Index nv = c.mesh.num_vertices();
@@ -209,10 +283,7 @@ void finish_plan(PlanResult& r, OcclusionBackend& backend, const ProgressFn& pro
       for (Index v = 0; v < nv; ++v)
         if (c.mesh.vertex_mask[v] >= 0.5) c.masked[static_cast<size_t>(v)] = 1, c.target_mm[v] = 0;
     c.rel_error = relative_errors(c.thickness_mm, c.target_mm);
-    const double d_mid = 0.5 * (o.distance_min_mm + o.distance_max_mm);
-    c.reachable = reachable_samples(*r.model, pos, nrm, r.guns.base, r.guns.direction, r.guns.interval.lo_mm,
-                                    r.guns.interval.hi_mm, o.distance_min_mm, o.distance_max_mm, pairs,
-                                    o.min_reach_pct / 100 * nominal_influence(*r.model, d_mid), &r.guns.distance_mm);
+    c.reachable = std::move(cover.reachable);
     const Index v0 = r.mesh.num_vertices();
     r.vertex_thickness_mm = c.thickness_mm.head(v0);
     r.vertex_target_mm = r.mesh.has_target() ? r.mesh.vertex_target_mm : Eigen::VectorXd::Constant(v0, o.target_mm);

@@ -43,19 +43,19 @@ bool VisibilityOptions::validate(std::string* error) const {
   return false;
 }
 
-PairsBySample transpose(const PairSet& pairs, Index num_samples) {
+PairsBySample transpose(const PairSet& pairs, Index num_samples, bool with_positions) {
   PairsBySample t;
   t.offsets.assign(static_cast<size_t>(num_samples) + 1, 0);
   for (Index s : pairs.samples) ++t.offsets[static_cast<size_t>(s) + 1];
   std::partial_sum(t.offsets.begin(), t.offsets.end(), t.offsets.begin());
-  t.pair.resize(pairs.samples.size());
+  if (with_positions) t.pair.resize(pairs.samples.size());
   t.gun.resize(pairs.samples.size());
   std::vector<std::int64_t> fill(t.offsets.begin(), t.offsets.end() - 1);
   // Guns in ascending order, so each sample's list comes out sorted by gun.
   for (Index j = 0; j < pairs.num_guns(); ++j)
     for (std::int64_t p = pairs.offsets[j]; p < pairs.offsets[j + 1]; ++p) {
       const std::int64_t k = fill[pairs.samples[p]]++;
-      t.pair[k] = p;
+      if (with_positions) t.pair[k] = p;
       t.gun[k] = j;
     }
   return t;
@@ -72,6 +72,12 @@ SampleIndex::SampleIndex(const Points& positions, const Points& normals) : posit
   std::iota(order_.begin(), order_.end(), 0);
   nodes_.reserve(2 * order_.size() / 4 + 2);
   if (!order_.empty()) build(0, static_cast<Index>(order_.size()));
+  leaf_points_.resize(6 * order_.size());
+  for (size_t k = 0; k < order_.size(); ++k)
+    for (int c = 0; c < 3; ++c) {
+      leaf_points_[6 * k + c] = positions_(order_[k], c);
+      leaf_points_[6 * k + 3 + c] = normals_(order_[k], c);
+    }
 }
 
 Index SampleIndex::build(Index begin, Index end) {
@@ -80,7 +86,12 @@ Index SampleIndex::build(Index begin, Index end) {
   const Index id = static_cast<Index>(nodes_.size());
   nodes_.push_back({box.center(), 0.5 * box.diagonal().norm(), begin, end, -1});
   constexpr Index kLeaf = 8;
-  if (end - begin <= kLeaf) return id;
+  if (end - begin <= kLeaf) {
+    // Ascending within the leaf: over points numbered in leaf order, a query's output is then
+    // ascending as it is found.
+    std::sort(order_.begin() + begin, order_.begin() + end);
+    return id;
+  }
   int axis;
   box.diagonal().maxCoeff(&axis);
   const Index mid = begin + (end - begin) / 2;
@@ -121,67 +132,81 @@ void SampleIndex::cone_candidates(const Eigen::Vector3d& b, const Eigen::Vector3
     if (dist > node.radius) continue;
     if (node.right < 0) {
       for (Index k = node.begin; k < node.end; ++k) {
-        const Index i = order_[k];
-        const Eigen::Vector3d s = positions_.row(i);
-        if (in_cone(s - apex, a, cos_gamma) && faces_gun(s, normals_.row(i), b, n, d_min, d_max)) out.push_back(i);
+        const Eigen::Map<const Eigen::Vector3d> s(&leaf_points_[6 * static_cast<size_t>(k)]),
+            m(&leaf_points_[6 * static_cast<size_t>(k) + 3]);
+        if (in_cone(s - apex, a, cos_gamma) && faces_gun(s, m, b, n, d_min, d_max)) out.push_back(order_[k]);
       }
     } else {
       stack[top++] = node.right;
       stack[top++] = static_cast<Index>(&node - nodes_.data()) + 1;
     }
   }
-  std::sort(out.begin() + static_cast<std::ptrdiff_t>(first), out.end());
+  if (!std::is_sorted(out.begin() + static_cast<std::ptrdiff_t>(first), out.end()))
+    std::sort(out.begin() + static_cast<std::ptrdiff_t>(first), out.end());
 }
 
 PairSet compute_visibility(const SampleIndex& samples, const Points& base, const Points& dir,
                            const Eigen::VectorXd& distance, const VisibilityOptions& opt, OcclusionBackend& backend,
                            VisibilitySummary* summary, const DistanceIntervals& intervals) {
-  const auto t0 = Clock::now();
   const Index n = static_cast<Index>(base.rows());
   const double cos_gamma = std::cos(opt.opening_angle_deg * std::numbers::pi / 180);
-  // Per-gun candidate lists, filled in parallel, then concatenated in gun order.
-  std::vector<std::vector<Index>> lists(static_cast<size_t>(n));
   const bool own = intervals.size() == n && n > 0;
-#pragma omp parallel for schedule(dynamic, 64)
-  for (Index j = 0; j < n; ++j) {
-    double lo = own ? intervals.lo_mm[j] : opt.distance_min_mm, hi = own ? intervals.hi_mm[j] : opt.distance_max_mm;
-    if (opt.at_current_distance) lo = hi = distance[j];
-    samples.cone_candidates(base.row(j).transpose(), dir.row(j).transpose(), lo, hi, cos_gamma, lists[j]);
-  }
-  PairSet cand;
-  cand.offsets.assign(static_cast<size_t>(n) + 1, 0);
-  for (Index j = 0; j < n; ++j) cand.offsets[j + 1] = cand.offsets[j] + static_cast<std::int64_t>(lists[j].size());
-  cand.samples.resize(static_cast<size_t>(cand.offsets.back()));
-#pragma omp parallel for schedule(static)
-  for (Index j = 0; j < n; ++j) std::copy(lists[j].begin(), lists[j].end(), cand.samples.begin() + cand.offsets[j]);
-  lists.clear();
-  lists.shrink_to_fit();
-  const double t_cand = seconds_since(t0);
-
-  const auto t1 = Clock::now();
-  const Points g = gun_positions(base, dir, distance);
-  const Points axes = -dir;
-  std::vector<std::uint8_t> visible;
-  backend.test(g, axes, samples.positions(), cand, opt.hit_tolerance_mm, visible);
+  // Guns go in chunks, each searched, then tested, then appended to the result: only a chunk's
+  // candidates are held at once. The cone has no length limit, so on a large part with walls a
+  // gun's candidates, mostly hidden far behind the near surface, outnumber its visible pairs
+  // several times (the B-pillar at 5× its area: 25.0 M candidates for 6.2 M pairs). A chunk
+  // aims at kChunkCandidates, sized from the candidates per gun of the chunk before it.
+  constexpr std::int64_t kChunkCandidates = std::int64_t{1} << 23;
+  constexpr Index kFirstChunk = 2048;
   PairSet out;
   out.offsets.assign(static_cast<size_t>(n) + 1, 0);
-  for (Index j = 0; j < n; ++j) {
-    std::int64_t c = 0;
-    for (std::int64_t p = cand.offsets[j]; p < cand.offsets[j + 1]; ++p) c += visible[p];
-    out.offsets[j + 1] = out.offsets[j] + c;
+  std::vector<std::vector<Index>> lists;
+  PairSet cand;
+  std::vector<std::uint8_t> visible;
+  double t_cand = 0, t_occ = 0;
+  std::int64_t candidates = 0;
+  Index chunk = std::min(n, kFirstChunk);
+  for (Index c0 = 0; c0 < n;) {
+    const Index c1 = std::min(n, c0 + chunk), len = c1 - c0;
+    const auto t0 = Clock::now();
+    lists.resize(static_cast<size_t>(len));
+#pragma omp parallel for schedule(dynamic, 64)
+    for (Index j = c0; j < c1; ++j) {
+      double lo = own ? intervals.lo_mm[j] : opt.distance_min_mm, hi = own ? intervals.hi_mm[j] : opt.distance_max_mm;
+      if (opt.at_current_distance) lo = hi = distance[j];
+      std::vector<Index>& list = lists[static_cast<size_t>(j - c0)];
+      list.clear();
+      samples.cone_candidates(base.row(j).transpose(), dir.row(j).transpose(), lo, hi, cos_gamma, list);
+    }
+    cand.offsets.assign(static_cast<size_t>(len) + 1, 0);
+    for (Index j = 0; j < len; ++j) cand.offsets[j + 1] = cand.offsets[j] + static_cast<std::int64_t>(lists[j].size());
+    cand.samples.resize(static_cast<size_t>(cand.offsets.back()));
+#pragma omp parallel for schedule(static)
+    for (Index j = 0; j < len; ++j) std::copy(lists[j].begin(), lists[j].end(), cand.samples.begin() + cand.offsets[j]);
+    t_cand += seconds_since(t0);
+
+    const auto t1 = Clock::now();
+    const Points g = gun_positions(base.middleRows(c0, len), dir.middleRows(c0, len), distance.segment(c0, len));
+    const Points axes = -dir.middleRows(c0, len);
+    backend.test(g, axes, samples.positions(), cand, opt.hit_tolerance_mm, visible);
+    for (Index j = 0; j < len; ++j) {
+      for (std::int64_t p = cand.offsets[j]; p < cand.offsets[j + 1]; ++p)
+        if (visible[p]) out.samples.push_back(cand.samples[p]);
+      out.offsets[c0 + j + 1] = static_cast<std::int64_t>(out.samples.size());
+    }
+    t_occ += seconds_since(t1);
+    candidates += cand.size();
+    const double per_gun = static_cast<double>(std::max<std::int64_t>(1, cand.size())) / static_cast<double>(len);
+    chunk = static_cast<Index>(std::clamp(static_cast<double>(kChunkCandidates) / per_gun, 256.0, 1e9));
+    c0 = c1;
   }
-  out.samples.resize(static_cast<size_t>(out.offsets.back()));
-  for (Index j = 0; j < n; ++j) {
-    std::int64_t k = out.offsets[j];
-    for (std::int64_t p = cand.offsets[j]; p < cand.offsets[j + 1]; ++p)
-      if (visible[p]) out.samples[k++] = cand.samples[p];
-  }
+  out.samples.shrink_to_fit();  // the growth's slack would stay with the pairs for a whole level
   if (summary) {
     summary->backend = backend.name();
-    summary->candidates = cand.size();
+    summary->candidates = candidates;
     summary->visible = out.size();
     summary->candidate_seconds = t_cand;
-    summary->occlusion_seconds = seconds_since(t1);
+    summary->occlusion_seconds = t_occ;
   }
   return out;
 }

@@ -76,10 +76,15 @@ class EglBackend final : public OcclusionBackend {
     // Each sample's own face: the nearest within the hit tolerance, the surface SPEC §2 lets
     // it lie on (a floor of 1 nm keeps samples computed in double on their face when the
     // tolerance is 0).
-    own_face_.resize(static_cast<size_t>(sp.rows()));
+    // Only for the samples this call's candidates name: compute_visibility calls once a chunk of
+    // guns, and a chunk's cones cover a part of the samples.
+    own_face_.assign(static_cast<size_t>(sp.rows()), -1);
+    used_.assign(static_cast<size_t>(sp.rows()), 0);
+    for (Index i : cand.samples) used_[static_cast<size_t>(i)] = 1;
     const double own_mm = std::max(tol, 1e-6);
 #pragma omp parallel for schedule(static, 256)
-    for (Index i = 0; i < sp.rows(); ++i) own_face_[i] = grid_.nearest_face(sp.row(i).transpose(), own_mm);
+    for (Index i = 0; i < sp.rows(); ++i)
+      if (used_[static_cast<size_t>(i)]) own_face_[i] = grid_.nearest_face(sp.row(i).transpose(), own_mm);
     std::atomic<Index> next_gun{0};
     const size_t n = std::min<size_t>(renderers_.size(), static_cast<size_t>(std::max<Index>(1, cand.num_guns() / 64)));
     std::vector<std::exception_ptr> errors(n);
@@ -122,7 +127,8 @@ class EglBackend final : public OcclusionBackend {
   Mesh mesh_;
   TriangleGrid grid_;
   std::vector<std::unique_ptr<egl::Renderer>> renderers_;
-  std::vector<Index> own_face_;  // per sample of the current call
+  std::vector<Index> own_face_;     // per sample of the current call
+  std::vector<std::uint8_t> used_;  // per sample: named by the current call's candidates
   mutable std::mutex mutex_;
   EglStats stats_;
 };

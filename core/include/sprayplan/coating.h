@@ -31,5 +31,9 @@ struct GunState {
 /// each summing its own pairs in gun order: deterministic for any thread count.
 Eigen::VectorXd simulate_thickness(const DepositionModel& model, const Points& positions, const Points& normals,
                                    const GunState& guns, const PairSet& pairs);
+/// The same from the pairs by sample (transpose(pairs, #points)), for a caller that evaluates
+/// one pair set under many gun states: 4 bytes a pair, against an Objective's 24 to 40.
+Eigen::VectorXd simulate_thickness(const DepositionModel& model, const Points& positions, const Points& normals,
+                                   const GunState& guns, const PairsBySample& by_sample);
 
 }  // namespace sprayplan

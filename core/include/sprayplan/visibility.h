@@ -32,14 +32,15 @@ struct PairSet {
   std::int64_t size() const { return offsets.back(); }
 };
 
-/// The same pairs by sample: for sample i, pair_of[sample_offsets[i] .. sample_offsets[i + 1])
-/// are positions in PairSet::samples, and gun[...] their guns, ascending.
+/// The same pairs by sample: for sample i, gun[offsets[i] .. offsets[i + 1]) are its guns,
+/// ascending, and pair[...] (only when asked for: 8 bytes a pair) their positions in
+/// PairSet::samples.
 struct PairsBySample {
   std::vector<std::int64_t> offsets;
   std::vector<std::int64_t> pair;
   std::vector<Index> gun;
 };
-PairsBySample transpose(const PairSet& pairs, Index num_samples);
+PairsBySample transpose(const PairSet& pairs, Index num_samples, bool with_positions = false);
 
 struct VisibilityOptions {
   double distance_min_mm = 32.5;
@@ -75,6 +76,11 @@ class SampleIndex {
   const Points& positions() const { return positions_; }
   const Points& normals() const { return normals_; }
   Index size() const { return static_cast<Index>(positions_.rows()); }
+  /// The samples in the hierarchy's leaf order. Points renumbered in this order (a new index
+  /// over them has the same leaves, each holding consecutive numbers) come out of every query
+  /// already ascending: the query then skips its sort, which costs as much as the search itself
+  /// when the numbers are scattered.
+  const std::vector<Index>& leaf_order() const { return order_; }
 
  private:
   struct Node {
@@ -87,6 +93,9 @@ class SampleIndex {
 
   Points positions_, normals_;
   std::vector<Index> order_;
+  // Position and normal of order_[k] at 6k .. 6k + 5: a leaf's points lie side by side, so a
+  // query streams them instead of gathering rows scattered over the whole set.
+  std::vector<double> leaf_points_;
   std::vector<Node> nodes_;
 };
 
