@@ -134,6 +134,46 @@ TEST(Lbfgsb, ConvergedPointHasASmallProjectedGradient) {
   EXPECT_LT(sum.final.z, 0.5 * sum.initial.z);
 }
 
+// The projected subspace step (lbfgs_subspace_iterations 0, the default) and LBFGSpp's
+// active-set loop (10) reach the same objective when many times sit at their bounds, and
+// both stay inside them; the option reaches LBFGSpp (the paths differ).
+TEST(Lbfgsb, ProjectedSubspaceStepMatchesTheActiveSetLoopAtTheBounds) {
+  const test::SmallProblem p = test::small_plane(80, 4, 6);
+  Objective obj = test::make_objective(p);
+  Start a = paper_start(obj);
+  // Times capped below the common time that covers the plane: most guns end at their cap. The
+  // start, at half that time, is inside the box.
+  Bounds narrow;
+  narrow.t_max = Eigen::VectorXd::Constant(obj.num_guns(), 0.9 * a.t[0]);
+  a.t *= 0.5;
+  Start b = a;
+  SolverOptions opt;
+  opt.kind = SolverKind::kLbfgsb;
+  opt.max_iterations = 300;
+  opt.relative_decrease = 1e-10;
+  EXPECT_EQ(opt.lbfgs_subspace_iterations, 0);
+  const SolverSummary projected = minimise(obj, a.d, a.t, narrow, opt);
+  opt.lbfgs_subspace_iterations = 10;
+  const SolverSummary loop = minimise(obj, b.d, b.t, narrow, opt);
+  Index at_bounds = 0;
+  for (Index j = 0; j < a.t.size(); ++j) at_bounds += a.t[j] >= narrow.t_max[j] * (1 - 1e-9);
+  EXPECT_GT(at_bounds, a.t.size() / 4) << "the bounds must bind for this test to say anything";
+  for (const Start* s : {&a, &b}) {
+    EXPECT_GE(s->d.minCoeff(), 32.5);
+    EXPECT_LE(s->d.maxCoeff(), 65.0);
+    EXPECT_GE(s->t.minCoeff(), 0.0);
+    EXPECT_LE((s->t - narrow.t_max).maxCoeff(), 0.0);
+  }
+  EXPECT_LT(projected.final.z, 0.5 * projected.initial.z);
+  EXPECT_NEAR(projected.final.z / loop.final.z, 1.0, 0.02) << projected.brief() << " / " << loop.brief();
+  EXPECT_GT((a.d - b.d).cwiseAbs().maxCoeff() + (a.t - b.t).cwiseAbs().maxCoeff(), 1e-9);
+  SolverOptions bad;
+  bad.lbfgs_subspace_iterations = -1;
+  std::string why;
+  EXPECT_FALSE(bad.validate(&why));
+  EXPECT_NE(why.find("lbfgs_subspace_iterations"), std::string::npos);
+}
+
 // Gauss–Newton reaches L-BFGS-B's converged objective (the reference) within a few iterations
 // and a small fraction of its evaluations, inside the bounds, and with a small projected gradient.
 TEST(GaussNewton, ReachesTheConvergedObjectiveInFewEvaluations) {

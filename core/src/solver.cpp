@@ -179,6 +179,7 @@ SolverSummary lbfgsb(Objective& obj, Eigen::VectorXd& d, Eigen::VectorXd& t, con
   param.delta = opt.relative_decrease;
   param.max_iterations = opt.max_iterations;
   param.max_linesearch = 40;
+  param.max_submin = opt.lbfgs_subspace_iterations;
   LBFGSpp::LBFGSBSolver<double> solver(param);
   double fx = 0;
   int iterations = -1;
@@ -377,6 +378,8 @@ bool SolverOptions::validate(std::string* error) const {
     why << "window must be >= 1, got " << window;
   else if (lbfgs_memory < 1 || lbfgs_memory > 100)
     why << "lbfgs_memory must lie in [1, 100], got " << lbfgs_memory;
+  else if (lbfgs_subspace_iterations < 0 || lbfgs_subspace_iterations > 100)
+    why << "lbfgs_subspace_iterations must lie in [0, 100], got " << lbfgs_subspace_iterations;
   else if (cg_max_iterations < 1)
     why << "cg_max_iterations must be >= 1, got " << cg_max_iterations;
   else if (!(cg_tolerance > 0 && cg_tolerance < 1))

@@ -66,6 +66,14 @@ struct SolverOptions {
   bool move_distance = true;  // false: the distance block stays put
   bool move_time = true;
   int lbfgs_memory = 10;
+  /// L-BFGS-B: iterations of LBFGSpp's primal–dual active-set loop that refines the subspace
+  /// step against the bounds. 0: the step of the unconstrained subspace problem projected onto
+  /// the box, as in Byrd et al.'s L-BFGS-B, with LBFGSpp's descent checks. Each loop iteration
+  /// copies the free rows of the L-BFGS matrices (about 20 doubles a free variable) and
+  /// factorises them again: on the B-pillar at 5× its area the finest level took 48.6 s with
+  /// LBFGSpp's default 10 and 10.4 s with 0, for the same evaluations and errors
+  /// (docs/solvers.md).
+  int lbfgs_subspace_iterations = 0;
   /// Gauss–Newton: conjugate-gradient iterations per step at most, and the relative residual
   /// (in the preconditioner's norm) at which they stop.
   int cg_max_iterations = 40;
