@@ -3,9 +3,10 @@
 # alone and beside a competing busy process (OpenMP's default waiting and OMP_WAIT_POLICY=passive),
 # and the B-pillar's `plan` (the project's own, as deploy/demo.sh makes it): wall time, pair
 # evaluations and the phases of report.json, on 1 and 2 threads, alone and beside the busy
-# process. The machine's load is printed with every figure: on a shared machine they move.
+# process; and the area family (bench/area_family.sh: time and memory per phase against area).
+# The machine's load is printed with every figure: on a shared machine they move.
 #
-#   bench/perf.sh [OUT_DIR]
+#   bench/perf.sh [OUT_DIR]        AREAS="1 2 3 5" (the default): the area family's areas; AREAS="": none
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./deploy/build.sh >/dev/null
@@ -89,3 +90,8 @@ echo "Phases of the run alone on 2 threads (report.json timings_s):"
 /usr/bin/python3 -c '
 import json, sys
 for k, v in json.load(open(sys.argv[1]))["timings_s"].items(): print(f"  {k:34s} {v:8.3f} s")' "$out/plan-2/report.json"
+if [[ -n "${AREAS-1 2 3 5}" ]]; then
+  echo
+  echo "## Area family (bench/area_family.sh: every phase's seconds per area against ×1, and its memory)"
+  bench/area_family.sh "$out/area" "${AREAS-1 2 3 5}" | tail -n +2
+fi

@@ -306,7 +306,6 @@ void Objective::build_kernel(const ObjectiveOptions& opt) {
   const std::int64_t np = pairs_.size();
   sample_pairs_.assign(static_cast<size_t>(m) + 1, 0);
   local_gun_.resize(static_cast<size_t>(np));
-  std::vector<Index> gun_of(static_cast<size_t>(np));
   std::vector<std::int64_t> stamp(static_cast<size_t>(n), -1);
   std::vector<std::int32_t> local(static_cast<size_t>(n));
   blocks_.clear();
@@ -325,7 +324,6 @@ void Objective::build_kernel(const ObjectiveOptions& opt) {
           block_gun_.push_back(j);
         }
         local_gun_[k] = local[j];
-        gun_of[k] = j;
       }
       sample_pairs_[static_cast<size_t>(s) + 1] = k;
       b.pair_end = k;
@@ -375,8 +373,11 @@ void Objective::build_kernel(const ObjectiveOptions& opt) {
     for (Index s = 0; s < m; ++s) {
       const Index i = sample_order_[static_cast<size_t>(s)];
       const Eigen::Vector3d si = position_.row(i), mi = normal_.row(i);
+      // Sample i's pairs, in internal order, are its pairs by sample in gun order: the guns come
+      // from the transpose, not from a copy of them per pair.
+      const std::int64_t q0 = by.offsets[i] - sample_pairs_[s];
       for (std::int64_t p = sample_pairs_[s]; p < sample_pairs_[s + 1]; ++p) {
-        const Index j = gun_of[p];
+        const Index j = by.gun[q0 + p];
         const Eigen::Vector3d nj = dir_.row(j), u = si - base_.row(j).transpose();
         const double un = u.dot(nj);
         soa.un[p] = static_cast<Real>(un);
