@@ -113,18 +113,21 @@ PointCover cover_points(const PlanResult& r, const Points& pos, const Points& nr
   // and reach depend on its own pairs alone, and those do not depend on the patch. The patches
   // are subtrees of one SampleIndex over all points (halved as SampleIndex::build halves), so
   // each patch's own index has its leaves and its queries need no sort. The first patch has
-  // about kProbe points; the pairs per point seen so far size the rest to about kChunkPairs.
+  // about kProbe points; the pairs per point seen so far size the rest to about kChunkPairs,
+  // and a patch has at most eight times the points of the largest before it (a first patch on
+  // surface that no gun reaches says little about the rest).
   constexpr std::int64_t kChunkPairs = std::int64_t{1} << 24;
   constexpr Index kProbe = 4096, kLeaf = 8;
   const std::vector<Index> order = SampleIndex(pos, nrm).leaf_order();
   double per_point = 0;
-  Index done = 0;
+  Index done = 0, largest = 0;
   std::vector<std::pair<Index, Index>> todo{{0, m}};
   while (!todo.empty()) {
     const auto [a, b] = todo.back();
     todo.pop_back();
     const Index len = b - a;
-    const bool large = done == 0 ? len > kProbe : per_point * static_cast<double>(len) > kChunkPairs;
+    const bool large =
+        done == 0 ? len > kProbe : per_point * static_cast<double>(len) > kChunkPairs || len > 8 * largest;
     if (len > kLeaf && large) {
       todo.emplace_back(a + len / 2, b);
       todo.emplace_back(a, a + len / 2);
@@ -149,6 +152,7 @@ PointCover cover_points(const PlanResult& r, const Points& pos, const Points& nr
     }
     c.pairs += pairs.size();
     done += len;
+    largest = std::max(largest, len);
     per_point = std::max(1.0, static_cast<double>(c.pairs)) / static_cast<double>(done);
   }
   return c;

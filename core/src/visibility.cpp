@@ -155,7 +155,8 @@ PairSet compute_visibility(const SampleIndex& samples, const Points& base, const
   // candidates are held at once. The cone has no length limit, so on a large part with walls a
   // gun's candidates, mostly hidden far behind the near surface, outnumber its visible pairs
   // several times (the B-pillar at 5× its area: 25.0 M candidates for 6.2 M pairs). A chunk
-  // aims at kChunkCandidates, sized from the candidates per gun of the chunk before it.
+  // aims at kChunkCandidates, sized from the candidates per gun of the chunk before it, and
+  // grows at most eightfold a chunk: guns that saw nothing do not size the next chunk alone.
   constexpr std::int64_t kChunkCandidates = std::int64_t{1} << 23;
   constexpr Index kFirstChunk = 2048;
   PairSet out;
@@ -197,7 +198,8 @@ PairSet compute_visibility(const SampleIndex& samples, const Points& base, const
     t_occ += seconds_since(t1);
     candidates += cand.size();
     const double per_gun = static_cast<double>(std::max<std::int64_t>(1, cand.size())) / static_cast<double>(len);
-    chunk = static_cast<Index>(std::clamp(static_cast<double>(kChunkCandidates) / per_gun, 256.0, 1e9));
+    chunk = static_cast<Index>(
+        std::clamp(static_cast<double>(kChunkCandidates) / per_gun, 256.0, 8.0 * static_cast<double>(len)));
     c0 = c1;
   }
   out.samples.shrink_to_fit();  // the growth's slack would stay with the pairs for a whole level
