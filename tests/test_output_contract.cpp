@@ -72,6 +72,14 @@ void check_contract(const std::string& out, double target_mm, double d_min, doub
   for (const auto& [k, v] : r["timings_s"].items()) EXPECT_TRUE(v.is_number() && v.get<double>() >= 0) << k;
   // The peak resident memory when each phase ended: a process of this size holds some MiB, and
   // no phase's figure can exceed the process's own peak.
+  // The far pairs' count and shares (coating.h FarDeposit): fractions, over no more pairs than
+  // the visible ones.
+  ASSERT_TRUE(r["far_pairs"].is_object());
+  EXPECT_DOUBLE_EQ(r["far_pairs"]["beyond_mm"].get<double>(), 2 * d_max);
+  const json& far = r["far_pairs"]["samples"];
+  EXPECT_LE(far["pairs"].get<std::int64_t>(), r["counts"]["visible_pairs"].get<std::int64_t>());
+  for (const char* k : {"share_of_pairs", "share_of_deposit"})
+    EXPECT_TRUE(far[k].get<double>() >= 0 && far[k].get<double>() <= 1) << k;
   ASSERT_TRUE(r["peak_resident_mib"].is_object());
   const double process_mib = r["peak_resident_mib"]["process"].get<double>();
   EXPECT_GT(process_mib, 1);

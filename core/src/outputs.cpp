@@ -379,6 +379,21 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
       {"method", "every gun tried per point, std::acos, own table interpolation, robust ray cast"}};
   if (r.dense.points.size() > 0) rep["reachability"]["dense"] = reach_json(r.dense);
   {
+    auto far_json = [](const EvaluatedPoints& e) {
+      return json{
+          {"pairs", e.far_pairs},
+          {"share_of_pairs", e.pairs > 0 ? static_cast<double>(e.far_pairs) / static_cast<double>(e.pairs) : 0.0},
+          {"share_of_deposit", e.far_share_of_deposit}};
+    };
+    rep["far_pairs"] = {{"beyond_mm", r.samples.far_beyond_mm},
+                        {"rule",
+                         "pairs whose gun, at its final distance, stands farther than beyond_mm (twice "
+                         "distance_max_mm) from the point; share_of_deposit: their thickness summed over the "
+                         "points, over all the pairs' (the cone has no length limit, SPEC §2)"},
+                        {"samples", far_json(r.samples)}};
+    if (r.dense.points.size() > 0) rep["far_pairs"]["dense"] = far_json(r.dense);
+  }
+  {
     json levels_adm = json::array();
     Index dropped = 0, shortened = 0;
     for (const AdmissibilitySummary& a : r.admissibility) {

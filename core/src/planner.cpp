@@ -89,6 +89,10 @@ EvaluatedPoints make_point_set(const PlanResult& r, double spacing, std::uint64_
   return e;
 }
 
+/// "Far" pairs, counted apart in report.json: the gun stands farther than twice d_max from the
+/// point, beyond any footprint of a gun that looks at it.
+double far_beyond_mm(const PlanOptions& o) { return 2 * o.distance_max_mm; }
+
 /// Thickness and reach at points under the final guns: the pairs from each gun's whole interval
 /// with occlusion from its final position (the pairs that decide reachability; the thickness is
 /// the same as from the final cones alone, since f tests the cone and the facing at the current
@@ -97,6 +101,8 @@ struct PointCover {
   Eigen::VectorXd thickness_mm;
   std::vector<std::uint8_t> reachable;
   std::int64_t pairs = 0;
+  std::int64_t far_pairs = 0;  // of guns farther than far_beyond_mm()
+  double far_share_of_deposit = 0;
 };
 
 PointCover cover_points(const PlanResult& r, const Points& pos, const Points& nrm, OcclusionBackend& backend,
@@ -119,7 +125,7 @@ PointCover cover_points(const PlanResult& r, const Points& pos, const Points& nr
   constexpr std::int64_t kChunkPairs = std::int64_t{1} << 24;
   constexpr Index kProbe = 4096, kLeaf = 8;
   const std::vector<Index> order = SampleIndex(pos, nrm).leaf_order();
-  double per_point = 0;
+  double per_point = 0, far_sum = 0, total_sum = 0;
   Index done = 0, largest = 0;
   std::vector<std::pair<Index, Index>> todo{{0, m}};
   while (!todo.empty()) {
@@ -141,7 +147,12 @@ PointCover cover_points(const PlanResult& r, const Points& pos, const Points& nr
     const SampleIndex index(cp, cn);
     const PairSet pairs = compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend,
                                              nullptr, r.guns.interval);
-    const Eigen::VectorXd thickness = simulate_thickness(*r.model, cp, cn, r.guns, pairs);
+    FarDeposit far;
+    far.beyond_mm = far_beyond_mm(o);
+    const Eigen::VectorXd thickness = simulate_thickness(*r.model, cp, cn, r.guns, transpose(pairs, len), &far);
+    c.far_pairs += far.pairs;
+    far_sum += far.thickness_mm.sum();
+    total_sum += thickness.sum();
     const std::vector<std::uint8_t> reach =
         reachable_samples(*r.model, cp, cn, r.guns.base, r.guns.direction, r.guns.interval.lo_mm, r.guns.interval.hi_mm,
                           o.distance_min_mm, o.distance_max_mm, pairs, min_influence, &r.guns.distance_mm);
@@ -155,6 +166,7 @@ PointCover cover_points(const PlanResult& r, const Points& pos, const Points& nr
     largest = std::max(largest, len);
     per_point = std::max(1.0, static_cast<double>(c.pairs)) / static_cast<double>(done);
   }
+  c.far_share_of_deposit = total_sum > 0 ? far_sum / total_sum : 0;
   return c;
 }
 
@@ -163,6 +175,9 @@ PointCover cover_points(const PlanResult& r, const Points& pos, const Points& nr
 void evaluate_points(PlanResult& r, EvaluatedPoints& e, OcclusionBackend& backend, const VisibilityOptions& vis) {
   PointCover c = cover_points(r, e.points.position, e.points.normal, backend, vis);
   e.pairs = c.pairs;
+  e.far_pairs = c.far_pairs;
+  e.far_share_of_deposit = c.far_share_of_deposit;
+  e.far_beyond_mm = far_beyond_mm(r.options);
   e.thickness_mm = std::move(c.thickness_mm);
   e.reachable = std::move(c.reachable);
   e.rel_error = relative_errors(e.thickness_mm, e.target_mm);

@@ -31,9 +31,20 @@ struct GunState {
 /// each summing its own pairs in gun order: deterministic for any thread count.
 Eigen::VectorXd simulate_thickness(const DepositionModel& model, const Points& positions, const Points& normals,
                                    const GunState& guns, const PairSet& pairs);
+/// What of a coating comes from far: the pairs whose gun stands farther than `beyond_mm` from
+/// the point (|s − g| at the gun's current distance), and the thickness they lay down. The cone
+/// has no length limit (SPEC §2): on a large part most pairs can be grazing ones from far guns
+/// that lay down next to nothing (docs/scale.md).
+struct FarDeposit {
+  double beyond_mm = 0;          // set by the caller
+  std::int64_t pairs = 0;        // of all the pairs
+  Eigen::VectorXd thickness_mm;  // per point, the far pairs' part of the thickness
+};
+
 /// The same from the pairs by sample (transpose(pairs, #points)), for a caller that evaluates
-/// one pair set under many gun states: 4 bytes a pair, against an Objective's 24 to 40.
+/// one pair set under many gun states: 4 bytes a pair, against an Objective's 24 to 40. With
+/// `far`, also the far pairs' share, in the same pass.
 Eigen::VectorXd simulate_thickness(const DepositionModel& model, const Points& positions, const Points& normals,
-                                   const GunState& guns, const PairsBySample& by_sample);
+                                   const GunState& guns, const PairsBySample& by_sample, FarDeposit* far = nullptr);
 
 }  // namespace sprayplan

@@ -150,6 +150,10 @@ struct EvaluatedPoints {
   ErrorStats away_from_creases;
   Index unreachable = 0;
   std::int64_t pairs = 0;
+  /// Of those, the pairs whose gun stands farther than twice d_max from the point, and their
+  /// share of the deposit summed over the points (report.json `far_pairs`).
+  std::int64_t far_pairs = 0;
+  double far_share_of_deposit = 0, far_beyond_mm = 0;
   /// 1 on masked surface (target 0): apart from every error statistic and from reachability.
   std::vector<std::uint8_t> masked;
   ToleranceBand band;  // over the reachable unmasked points
