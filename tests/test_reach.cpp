@@ -38,6 +38,20 @@ TEST(Reach, AGrazingPointIsReachedOnlyUnderAThresholdBelowItsRate) {
   // A gets (48.75 / 40)² ≈ 1.49 × nominal.
   EXPECT_EQ(reach(1.45 * nominal), (std::vector<std::uint8_t>{1, 0}));
   EXPECT_EQ(reach(1.5 * nominal), (std::vector<std::uint8_t>{0, 0}));
+  // The pairs by sample (what the final evaluations pass) give the same answers, also to a
+  // point that has no pair at all.
+  const PairsBySample by = transpose(pairs, 2);
+  for (double min : {0.0, 0.999 * f_b, 1.001 * f_b, 1.5 * nominal})
+    EXPECT_EQ(reachable_samples(model, pos, nor, base, dir, lo, hi, 32.5, 65, by, min), reach(min)) << min;
+  PairSet only_a;
+  only_a.samples = {0};
+  only_a.offsets = {0, 1};
+  for (double min : {0.0, 0.1 * nominal}) {
+    EXPECT_EQ(reachable_samples(model, pos, nor, base, dir, lo, hi, 32.5, 65, only_a, min),
+              (std::vector<std::uint8_t>{1, 0}));
+    EXPECT_EQ(reachable_samples(model, pos, nor, base, dir, lo, hi, 32.5, 65, transpose(only_a, 2), min),
+              (std::vector<std::uint8_t>{1, 0}));
+  }
 }
 
 TEST(Reach, TheWholeIntervalCountsAndTheCurrentDistanceToo) {

@@ -258,26 +258,23 @@ HierarchyResult solve_hierarchy(const DepositionModel& model, const SampleData& 
       const int rounds = solving ? opt.wls_rounds : 0;
       RoundJudge judge_round;
       PairsBySample jby;
-      std::int64_t jpairs_size = 0, judge_evaluations = 0;
+      std::int64_t judge_evaluations = 0;
       std::vector<std::uint8_t> judged;
       if (judge && rounds > 0) {
         // Pairs over each gun's whole interval (as the samples'), so they hold for every round.
-        PairSet jpairs = judge->visibility(level, d, nullptr);
+        // The judge only needs the thickness, a few times: its pairs by sample (4 bytes each)
+        // and the exact influence, not an Objective's kernel (24 to 40 bytes a pair). With
+        // 2.25 times the samples' pairs it had set the whole run's peak memory.
+        jby = transpose(judge->visibility(level, d, nullptr), static_cast<Index>(judge->position.rows()));
         const std::vector<std::uint8_t> jreach = reachable_samples(
             model, judge->position, judge->normal, level.base, level.direction, bounds.d_lo, bounds.d_hi, bounds.d_min,
-            bounds.d_max, jpairs, opt.reach_min_fraction * nominal_influence(model, d_mid));
+            bounds.d_max, jby, opt.reach_min_fraction * nominal_influence(model, d_mid));
         judged.resize(jreach.size());
         for (size_t i = 0; i < judged.size(); ++i)
           judged[i] = jreach[i] && judge->interior[i] && judge->target_mm[static_cast<Index>(i)] > 0;
         if (std::find(judged.begin(), judged.end(), 1) != judged.end()) {
-          // The judge only needs the thickness, a few times: its pairs by sample (4 bytes each)
-          // and the exact influence, not an Objective's kernel (24 to 40 bytes a pair). With
-          // 2.25 times the samples' pairs it had set the whole run's peak memory.
-          jpairs_size = jpairs.size();
-          jby = transpose(jpairs, static_cast<Index>(judge->position.rows()));
-          jpairs = PairSet();
           judge_round = [&](const Eigen::VectorXd& dd, const Eigen::VectorXd& tt) {
-            judge_evaluations += jpairs_size;
+            judge_evaluations += static_cast<std::int64_t>(jby.gun.size());
             const GunState guns{level.base, level.direction, dd, tt};
             return error_stats(
                 relative_errors(simulate_thickness(model, judge->position, judge->normal, guns, jby), judge->target_mm),

@@ -385,7 +385,7 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
           {"share_of_pairs", e.pairs > 0 ? static_cast<double>(e.far_pairs) / static_cast<double>(e.pairs) : 0.0},
           {"share_of_deposit", e.far_share_of_deposit}};
     };
-    rep["far_pairs"] = {{"beyond_mm", r.samples.far_beyond_mm},
+    rep["far_pairs"] = {{"beyond_mm", r.options.far_pair_mm()},
                         {"rule",
                          "pairs whose gun, at its final distance, stands farther than beyond_mm (twice "
                          "distance_max_mm) from the point; share_of_deposit: their thickness summed over the "

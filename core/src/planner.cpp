@@ -89,10 +89,6 @@ EvaluatedPoints make_point_set(const PlanResult& r, double spacing, std::uint64_
   return e;
 }
 
-/// "Far" pairs, counted apart in report.json: the gun stands farther than twice d_max from the
-/// point, beyond any footprint of a gun that looks at it.
-double far_beyond_mm(const PlanOptions& o) { return 2 * o.distance_max_mm; }
-
 /// Thickness and reach at points under the final guns: the pairs from each gun's whole interval
 /// with occlusion from its final position (the pairs that decide reachability; the thickness is
 /// the same as from the final cones alone, since f tests the cone and the facing at the current
@@ -101,7 +97,7 @@ struct PointCover {
   Eigen::VectorXd thickness_mm;
   std::vector<std::uint8_t> reachable;
   std::int64_t pairs = 0;
-  std::int64_t far_pairs = 0;  // of guns farther than far_beyond_mm()
+  std::int64_t far_pairs = 0;  // of guns farther than PlanOptions::far_pair_mm()
   double far_share_of_deposit = 0;
 };
 
@@ -147,21 +143,22 @@ PointCover cover_points(const PlanResult& r, const Points& pos, const Points& nr
     const SampleIndex index(cp, cn);
     const PairSet pairs = compute_visibility(index, r.guns.base, r.guns.direction, r.guns.distance_mm, vis, backend,
                                              nullptr, r.guns.interval);
+    const PairsBySample by_sample = transpose(pairs, len);
     FarDeposit far;
-    far.beyond_mm = far_beyond_mm(o);
-    const Eigen::VectorXd thickness = simulate_thickness(*r.model, cp, cn, r.guns, transpose(pairs, len), &far);
+    far.beyond_mm = o.far_pair_mm();
+    const Eigen::VectorXd thickness = simulate_thickness(*r.model, cp, cn, r.guns, by_sample, &far);
     c.far_pairs += far.pairs;
     far_sum += far.thickness_mm.sum();
     total_sum += thickness.sum();
     const std::vector<std::uint8_t> reach =
         reachable_samples(*r.model, cp, cn, r.guns.base, r.guns.direction, r.guns.interval.lo_mm, r.guns.interval.hi_mm,
-                          o.distance_min_mm, o.distance_max_mm, pairs, min_influence, &r.guns.distance_mm);
+                          o.distance_min_mm, o.distance_max_mm, by_sample, min_influence, &r.guns.distance_mm);
     for (Index k = 0; k < len; ++k) {
       const Index i = order[static_cast<size_t>(a) + static_cast<size_t>(k)];
       c.thickness_mm[i] = thickness[k];
       c.reachable[static_cast<size_t>(i)] = reach[static_cast<size_t>(k)];
     }
-    c.pairs += pairs.size();
+    c.pairs += static_cast<std::int64_t>(by_sample.gun.size());
     done += len;
     largest = std::max(largest, len);
     per_point = std::max(1.0, static_cast<double>(c.pairs)) / static_cast<double>(done);
@@ -177,7 +174,6 @@ void evaluate_points(PlanResult& r, EvaluatedPoints& e, OcclusionBackend& backen
   e.pairs = c.pairs;
   e.far_pairs = c.far_pairs;
   e.far_share_of_deposit = c.far_share_of_deposit;
-  e.far_beyond_mm = far_beyond_mm(r.options);
   e.thickness_mm = std::move(c.thickness_mm);
   e.reachable = std::move(c.reachable);
   e.rel_error = relative_errors(e.thickness_mm, e.target_mm);
@@ -459,6 +455,8 @@ int default_max_iterations(SolverKind kind) {
 double PlanOptions::footprint_radius_mm() const {
   return 0.5 * (distance_min_mm + distance_max_mm) * std::tan(deposition.opening_angle_deg * std::numbers::pi / 180);
 }
+
+double PlanOptions::far_pair_mm() const { return 2 * distance_max_mm; }
 
 double PlanOptions::mask_band_mm() const {
   return 2 * distance_max_mm * std::tan(deposition.opening_angle_deg * std::numbers::pi / 180);

@@ -15,13 +15,27 @@ std::vector<std::uint8_t> reachable_samples(const DepositionModel& model, const 
                                             const PairSet& pairs, double min_influence,
                                             const Eigen::VectorXd* distance_mm, int steps) {
   const Index m = static_cast<Index>(sp.rows());
-  std::vector<std::uint8_t> reach(static_cast<size_t>(m), 0);
   if (!(min_influence > 0)) {
+    std::vector<std::uint8_t> reach(static_cast<size_t>(m), 0);
     for (Index i : pairs.samples) reach[static_cast<size_t>(i)] = 1;
     return reach;
   }
+  return reachable_samples(model, sp, sn, base, dir, lo_mm, hi_mm, d_min, d_max, transpose(pairs, m), min_influence,
+                           distance_mm, steps);
+}
+
+std::vector<std::uint8_t> reachable_samples(const DepositionModel& model, const Points& sp, const Points& sn,
+                                            const Points& base, const Points& dir, const Eigen::VectorXd& lo_mm,
+                                            const Eigen::VectorXd& hi_mm, double d_min, double d_max,
+                                            const PairsBySample& by, double min_influence,
+                                            const Eigen::VectorXd* distance_mm, int steps) {
+  const Index m = static_cast<Index>(sp.rows());
+  std::vector<std::uint8_t> reach(static_cast<size_t>(m), 0);
+  if (!(min_influence > 0)) {
+    for (Index i = 0; i < m; ++i) reach[static_cast<size_t>(i)] = by.offsets[i + 1] > by.offsets[i];
+    return reach;
+  }
   steps = std::max(steps, 2);
-  const PairsBySample by = transpose(pairs, m);
 #pragma omp parallel for schedule(dynamic, 256)
   for (Index i = 0; i < m; ++i) {
     const Eigen::RowVector3d si = sp.row(i), mi = sn.row(i);

@@ -127,6 +127,9 @@ struct PlanOptions {
   double footprint_radius_mm() const;
   /// 2·d_max·tan γ: the width of the band along a mask's rim where the coating ramps down.
   double mask_band_mm() const;
+  /// 2·d_max: a pair whose gun stands farther than this from its point is a far one, beyond any
+  /// footprint of a gun that looks at the point (report.json `far_pairs`, coating.h FarDeposit).
+  double far_pair_mm() const;
   double strip_width_mm() const { return extend_boundary_mm < 0 ? footprint_radius_mm() : extend_boundary_mm; }
   HierarchyOptions hierarchy() const;
   SolverKind wls_solver_kind() const {
@@ -150,10 +153,10 @@ struct EvaluatedPoints {
   ErrorStats away_from_creases;
   Index unreachable = 0;
   std::int64_t pairs = 0;
-  /// Of those, the pairs whose gun stands farther than twice d_max from the point, and their
-  /// share of the deposit summed over the points (report.json `far_pairs`).
+  /// Of those, the pairs whose gun stands farther than options.far_pair_mm() from the point,
+  /// and their share of the deposit summed over the points (report.json `far_pairs`).
   std::int64_t far_pairs = 0;
-  double far_share_of_deposit = 0, far_beyond_mm = 0;
+  double far_share_of_deposit = 0;
   /// 1 on masked surface (target 0): apart from every error statistic and from reachability.
   std::vector<std::uint8_t> masked;
   ToleranceBand band;  // over the reachable unmasked points

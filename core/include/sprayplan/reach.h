@@ -30,5 +30,12 @@ std::vector<std::uint8_t> reachable_samples(const DepositionModel& model, const 
                                             const Eigen::VectorXd& hi_mm, double d_min, double d_max,
                                             const PairSet& pairs, double min_influence,
                                             const Eigen::VectorXd* distance_mm = nullptr, int steps = 5);
+/// The same from the pairs by sample (transpose(pairs, #samples)), for a caller that has them.
+std::vector<std::uint8_t> reachable_samples(const DepositionModel& model, const Points& sample_position,
+                                            const Points& sample_normal, const Points& gun_base,
+                                            const Points& gun_direction, const Eigen::VectorXd& lo_mm,
+                                            const Eigen::VectorXd& hi_mm, double d_min, double d_max,
+                                            const PairsBySample& by_sample, double min_influence,
+                                            const Eigen::VectorXd* distance_mm = nullptr, int steps = 5);
 
 }  // namespace sprayplan
