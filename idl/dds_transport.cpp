@@ -194,6 +194,11 @@ fdds::DataWriterQos writer_qos(TopicId t, double lease_s) {
   q.data_sharing().off();
   // Unregistering an instance (end_job) disposes it: readers see NOT_ALIVE_DISPOSED.
   q.writer_data_lifecycle().autodispose_unregistered_instances = true;
+  // A sample lost on the way, or one that reached a reader before the reader had matched the
+  // writer, is repaired at the writer's next heartbeat: Fast DDS's default of 3 s held an
+  // assignment or a result back that long (the service's writers measured the same on cancel,
+  // dds_service.cpp). Heartbeats go only while a reader has not acknowledged.
+  q.reliable_writer_qos().times.heartbeatPeriod = seconds(0.25);
   if (t == TopicId::kWorkerStatus) {
     // The worker's own liveliness, asserted by the worker transport's own thread every lease/4
     // (AUTOMATIC liveliness in Fast DDS 2.9 lasts as long as the participant's lease, and that
