@@ -29,6 +29,7 @@
 
 #include "dds_convert.h"
 #include "dds_transport.h"
+#include "sprayplan/options_json.h"
 #include "sprayplanPubSubTypes.h"
 
 extern char** environ;
@@ -97,6 +98,7 @@ JobDescription make_job(const std::string& id) {
   j.workpiece.vertices = Points::Random(3, 3);
   j.workpiece.faces.resize(1, 3);
   j.workpiece.faces << 0, 1, 2;
+  j.settings.options_json = options_to_json(PlanOptions{}).dump();
   j.settings.profile_h_per_sr.assign(256, 1);
   j.settings.efficiency_zeta.assign(91, 0.5);
   j.patches = 1;

@@ -1,5 +1,6 @@
 # The coordinator role (a library, so tests can drive it) and the `sprayplan` command line.
-add_library(sprayplan_coordinator src/coordinator.cpp src/decomposition.cpp src/scheduler.cpp src/in_process.cpp)
+add_library(sprayplan_coordinator src/coordinator.cpp src/decomposition.cpp src/distribution_report.cpp
+            src/scheduler.cpp src/in_process.cpp)
 add_library(sprayplan::coordinator ALIAS sprayplan_coordinator)
 target_include_directories(sprayplan_coordinator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sprayplan_coordinator PUBLIC sprayplan::worker sprayplan::core PRIVATE sprayplan::warnings

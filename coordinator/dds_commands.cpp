@@ -57,10 +57,7 @@ void add_coordinator_command(CLI::App& app, CoordinatorArguments& a, std::string
   c->add_option("-o,--output", out_dir, "output folder")->required();
   add_model_options(*c, a.plan);
   add_solver_options(*c, a.plan);
-  c->add_option("--patches", a.plan.patches, "patches to cut the workpiece into")->capture_default_str();
-  c->add_option("--overlap", a.plan.overlap, "patch overlap in visibility hops")->capture_default_str();
-  c->add_option("--global-iterations", a.plan.global_iterations, "iterations of the final descent over all guns")
-      ->capture_default_str();
+  add_distribution_options(*c, a.plan, false);
   add_dds_options(*c, a.domain, a.profile, a.security, a.lease_s);
   c->add_option("--min-workers", a.min_workers, "wait for this many workers before assigning")->capture_default_str();
   c->add_option("--worker-wait", a.worker_wait_s, "fail (exit 4) when they have not come after this many seconds")
@@ -75,7 +72,9 @@ void add_coordinator_command(CLI::App& app, CoordinatorArguments& a, std::string
                 "ignore workers whose liveliness lease is longer (s): bounds how long a dead worker goes unnoticed")
       ->capture_default_str();
   c->add_option("--job-id", a.job_id, "job id (default: from the time and process id)");
-  c->add_option("--config", config, "JSON file of options (keys are the long option names)");
+  c->add_option("--config", config,
+                "JSON file of options: keys are the long option names or report.json parameters keys (a report's "
+                "parameters repeat its run)");
   *command = c;
 }
 

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "sprayplan/error.h"
+#include "sprayplan/options_json.h"
 
 namespace sprayplan::cli {
 
@@ -16,8 +17,8 @@ namespace {
 constexpr int kMaxDepth = 8;
 
 // A value for a message: short and printable, however long or binary the file.
-std::string excerpt(const nlohmann::json& x) {
-  const std::string text = x.dump(-1, ' ', true, nlohmann::json::error_handler_t::replace);
+std::string excerpt(const nlohmann::ordered_json& x) {
+  const std::string text = x.dump(-1, ' ', true, nlohmann::ordered_json::error_handler_t::replace);
   constexpr std::size_t kMax = 60;
   return text.size() > kMax ? text.substr(0, kMax) + "..." : text;
 }
@@ -31,7 +32,7 @@ std::string printable(const std::string& text) {
   return text.size() > kMax ? out + "..." : out;
 }
 
-std::string as_text(const nlohmann::json& x, const std::string& where) {
+std::string as_text(const nlohmann::ordered_json& x, const std::string& where) {
   if (x.is_string()) return x.get<std::string>();
   if (x.is_boolean()) return x.get<bool>() ? "true" : "false";
   if (x.is_number_integer()) return std::to_string(x.get<long long>());
@@ -46,6 +47,38 @@ std::string as_text(const nlohmann::json& x, const std::string& where) {
 
 }  // namespace
 
+std::optional<std::pair<std::string, std::vector<std::string>>> option_given(CLI::App& command, const std::string& key,
+                                                                             const nlohmann::ordered_json& value,
+                                                                             const nlohmann::ordered_json& all,
+                                                                             const std::string& where) {
+  const auto no_such = [&] {
+    return usage_error(where + ": no such option of 'sprayplan " + command.get_name() + "'");
+  };
+  if (key == "config") throw no_such();
+  if (command.get_option_no_throw("--" + key)) {
+    std::vector<std::string> texts;
+    if (value.is_array())
+      for (const auto& x : value) texts.push_back(as_text(x, where));
+    else
+      texts.push_back(as_text(value, where));
+    if (texts.empty()) throw usage_error(where + ": an empty array gives the option no value");
+    return std::make_pair(key, texts);
+  }
+  // report.json's spelling of the options (options_json.h): a run repeats from its parameters.
+  const OptionKey* k = find_option_key(key);
+  if (!k) throw no_such();
+  if (value.is_array() || value.is_object() || value.is_null())
+    throw usage_error(where + ": the value must be a string, number or boolean, got " + excerpt(value));
+  const std::optional<std::string> text = option_text(*k, value, all);
+  if (!text) return std::nullopt;  // recorded only, or given by another of the keys
+  const std::string flag(k->flag);
+  // An option that this command does not take (--workers of a service's request) is not silently
+  // dropped.
+  if (!command.get_option_no_throw("--" + flag))
+    throw usage_error(where + " (--" + flag + "): no such option of 'sprayplan " + command.get_name() + "'");
+  return std::make_pair(flag, std::vector<std::string>{*text});
+}
+
 void apply_json_config(CLI::App& command, const std::string& path) {
   std::ifstream in(path);
   if (!in) throw usage_error("cannot read config file '" + path + "'");
@@ -55,20 +88,20 @@ void apply_json_config(CLI::App& command, const std::string& path) {
 }
 
 void apply_json_options(CLI::App& command, const std::string& text, const std::string& source) {
-  nlohmann::json j;
+  nlohmann::ordered_json j;
   bool too_deep = false;
-  const nlohmann::json::parser_callback_t limit_depth = [&too_deep](int depth, nlohmann::json::parse_event_t event,
-                                                                    nlohmann::json&) {
-    if (depth >= kMaxDepth &&
-        (event == nlohmann::json::parse_event_t::object_start || event == nlohmann::json::parse_event_t::array_start)) {
-      too_deep = true;
-      // Unwinds the parser at once: it builds nothing deeper.
-      throw usage_error("too deep");
-    }
-    return true;
-  };
+  const nlohmann::ordered_json::parser_callback_t limit_depth =
+      [&too_deep](int depth, nlohmann::json::parse_event_t event, nlohmann::ordered_json&) {
+        if (depth >= kMaxDepth && (event == nlohmann::json::parse_event_t::object_start ||
+                                   event == nlohmann::json::parse_event_t::array_start)) {
+          too_deep = true;
+          // Unwinds the parser at once: it builds nothing deeper.
+          throw usage_error("too deep");
+        }
+        return true;
+      };
   try {
-    j = nlohmann::json::parse(text, limit_depth);
+    j = nlohmann::ordered_json::parse(text, limit_depth);
   } catch (const nlohmann::json::exception& e) {
     throw usage_error(source + " is not valid JSON: " + printable(e.what()));
   } catch (const Error&) {
@@ -79,15 +112,16 @@ void apply_json_options(CLI::App& command, const std::string& text, const std::s
   if (!j.is_object()) throw usage_error(source + " must hold one JSON object of option names and values");
   for (auto it = j.begin(); it != j.end(); ++it) {
     const std::string where = source + " key '" + it.key() + "'";
-    CLI::Option* opt = command.get_option_no_throw("--" + it.key());
-    if (!opt || it.key() == "config")
-      throw usage_error(where + ": no such option of 'sprayplan " + command.get_name() + "'");
+    const auto given = option_given(command, it.key(), it.value(), j, where);
+    if (!given) continue;
+    CLI::Option* opt = command.get_option_no_throw("--" + given->first);
     if (opt->count() > 0) continue;  // given on the command line: that wins
     try {
-      if (it.value().is_array()) {
-        for (const auto& x : it.value()) opt->add_result(as_text(x, where));
+      if (opt->get_expected_min() == 0) {
+        // A flag: CLI11 turns the value of one that sets false (--no-crease-guns{false}).
+        opt->add_result(opt->get_flag_value(given->first, given->second.front()));
       } else {
-        opt->add_result(as_text(it.value(), where));
+        for (const std::string& v : given->second) opt->add_result(v);
       }
       opt->run_callback();
     } catch (const CLI::Error& e) {

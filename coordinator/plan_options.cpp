@@ -138,19 +138,24 @@ void add_solver_options(CLI::App& app, PlanArguments& a) {
                  "footprint radius");
 }
 
-void add_distribution_options(CLI::App& app, PlanArguments& a) {
-  app.add_option("--workers", a.workers, "solve patches on this many in-process workers (no network, no DDS)");
-  app.add_option("--patches", a.patches, "cut the workpiece into this many patches (default: one per worker)");
-  app.add_option("--overlap", a.overlap,
+void add_distribution_options(CLI::App& app, PlanArguments& a, bool workers) {
+  DistributionOptions& d = a.plan.distribution;
+  if (workers)
+    app.add_option("--workers", d.workers, "solve patches on this many in-process workers (no network, no DDS)");
+  app.add_option("--patches", d.patches,
+                 workers ? "cut the workpiece into this many patches (default: one per worker)"
+                         : "cut the workpiece into this many patches (default: 1)");
+  app.add_option("--overlap", d.overlap,
                  "patch overlap in visibility hops (1: the guns that see a patch and the samples they see)")
       ->capture_default_str();
-  app.add_option("--global-iterations", a.global_iterations, "iterations of the final descent over all guns")
+  app.add_option("--global-iterations", d.global_iterations, "iterations of the final descent over all guns")
       ->capture_default_str();
 }
 
 void finalise(PlanArguments& a) {
-  if (a.workers < 0) throw usage_error("--workers must be >= 1, got " + std::to_string(a.workers));
-  if (a.patches < 0) throw usage_error("--patches must be >= 1, got " + std::to_string(a.patches));
+  const DistributionOptions& d = a.plan.distribution;
+  if (d.workers < 0) throw usage_error("--workers must be >= 1, got " + std::to_string(d.workers));
+  if (d.patches < 0) throw usage_error("--patches must be >= 1, got " + std::to_string(d.patches));
   const auto kind = parse_solver(a.solver);
   if (!kind) throw usage_error("--solver must be lbfgsb, gauss-newton, descent or none, got '" + a.solver + "'");
   a.plan.solver = *kind;

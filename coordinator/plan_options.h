@@ -12,12 +12,8 @@ namespace sprayplan::cli {
 struct PlanArguments {
   PlanOptions plan;
   std::string solver = "lbfgsb";
-  std::string wls_solver;      // empty: the plan's default
-  int threads = 0;             // 0: OpenMP's default (all cores)
-  int workers = 0;             // plan: in-process workers (0: a local run unless --patches > 1)
-  int patches = 0;             // plan: patches (0: as many as workers)
-  int overlap = 3;             // patch overlap in visibility hops
-  int global_iterations = 20;  // the reconciling descent over all guns
+  std::string wls_solver;  // empty: the plan's default
+  int threads = 0;         // 0: OpenMP's default (all cores)
   bool quiet = false;
   ProcessArguments process;
 };
@@ -26,8 +22,9 @@ struct PlanArguments {
 void add_model_options(CLI::App& app, PlanArguments& args);
 /// Everything `plan` takes beyond the model options.
 void add_solver_options(CLI::App& app, PlanArguments& args);
-/// `--workers N --patches P` of `plan` (the embedded, in-process distribution).
-void add_distribution_options(CLI::App& app, PlanArguments& args);
+/// `--patches P --overlap H --global-iterations N` (plan.distribution), and with `workers` the
+/// `--workers N` of `plan` (the embedded, in-process distribution).
+void add_distribution_options(CLI::App& app, PlanArguments& args, bool workers);
 /// Resolves the solver name, bounds --threads and folds --units into unit_scale; throws
 /// Error(kUsage) naming the bad option.
 void finalise(PlanArguments& args);

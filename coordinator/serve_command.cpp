@@ -87,23 +87,29 @@ struct ParsedRequest {
 
 ParsedRequest parse_request(const JobRequest& r) {
   ParsedRequest p;
-  json j;
+  nlohmann::ordered_json j;
   try {
-    j = json::parse(r.options_json.empty() ? std::string("{}") : r.options_json);
+    j = nlohmann::ordered_json::parse(r.options_json.empty() ? std::string("{}") : r.options_json);
   } catch (const json::exception&) {
     throw usage_error("options_json is not valid JSON");
   }
   if (!j.is_object()) throw usage_error("options_json must be one JSON object of option names and values");
-  for (auto it = j.begin(); it != j.end(); ++it)
-    if (refused_keys().count(it.key()))
-      throw usage_error("option '" + it.key() +
-                        "' is not accepted in a job request (it names a file or concerns the client)");
   CLI::App app{"job request", "request"};
   add_model_options(app, p.args);
   add_solver_options(app, p.args);
-  app.add_option("--patches", p.args.patches);
-  app.add_option("--overlap", p.args.overlap);
-  app.add_option("--global-iterations", p.args.global_iterations);
+  add_distribution_options(app, p.args, false);
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const auto refuse = [&] {
+      return usage_error("option '" + it.key() +
+                         "' is not accepted in a job request (it names a file or concerns the client)");
+    };
+    if (refused_keys().count(it.key())) throw refuse();
+    // report.json's spelling too (a plant repeats a job from its report): the option it gives.
+    const auto given = option_given(app, it.key(), it.value(), j, "options_json key '" + it.key() + "'");
+    // (a report's unit_scale of 1 says what a request's mesh is anyway: in mm)
+    if (given && given->first == "unit-scale" && it.value().is_number() && it.value().get<double>() == 1.0) continue;
+    if (given && refused_keys().count(given->first)) throw refuse();
+  }
   std::vector<std::string> none;
   app.parse(none);
   apply_json_options(app, r.options_json.empty() ? std::string("{}") : r.options_json, "options_json");
@@ -111,12 +117,6 @@ ParsedRequest parse_request(const JobRequest& r) {
   if (p.args.plan.solver == SolverKind::kNone)
     throw usage_error("a service job needs a solver (lbfgsb, gauss-newton or descent), not none");
   if (r.workpiece.has_mask()) throw usage_error("masks are not supported in distributed runs yet");
-  dist::CoordinatorOptions co;
-  co.patches = std::max(1, p.args.patches);
-  co.overlap = p.args.overlap;
-  co.global_iterations = p.args.global_iterations;
-  std::string why;
-  if (!co.validate(&why)) throw usage_error(why);
   return p;
 }
 
@@ -316,9 +316,6 @@ class Service {
     }
     journal_.set_state(id, ServiceState::kRunning, "");
     dist::CoordinatorOptions co;
-    co.patches = std::max(1, parsed.args.patches);
-    co.overlap = parsed.args.overlap;
-    co.global_iterations = parsed.args.global_iterations;
     co.min_workers = a_.min_workers;
     co.worker_wait_s = a_.worker_wait_s;
     co.patch_timeout_s = a_.patch_timeout_s;
@@ -341,7 +338,7 @@ class Service {
     p.job_id = id;
     p.state = ServiceState::kRunning;
     p.phase = "setup";
-    p.patches_total = co.patches;
+    p.patches_total = parsed.args.plan.distribution.patch_count();
     p.patches_done = static_cast<int>(co.reuse.size());
     publish(p);
     auto last = Clock::now();
@@ -478,10 +475,7 @@ ServiceCommands add_service_commands(CLI::App& app, ServeArguments& s, SubmitArg
   add_dds(*submit, u.domain, u.profile, u.security);
   add_model_options(*submit, u.plan);
   add_solver_options(*submit, u.plan);
-  submit->add_option("--patches", u.plan.patches, "patches to cut the workpiece into")->capture_default_str();
-  submit->add_option("--overlap", u.plan.overlap, "patch overlap in visibility hops")->capture_default_str();
-  submit->add_option("--global-iterations", u.plan.global_iterations, "iterations of the final descent over all guns")
-      ->capture_default_str();
+  add_distribution_options(*submit, u.plan, false);
   submit->add_option("--job-id", u.job_id, "job id (default: from the file name, the time and the process id)");
   submit->add_flag("--wait", u.wait, "follow the job and write its outputs when it is done");
   submit->add_option("--timeout", u.timeout_s, "give up after this many seconds (0: never with --wait, 30 without)")

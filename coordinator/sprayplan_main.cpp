@@ -118,8 +118,10 @@ int run(int argc, char** argv) {
   plan->add_option("-o,--output", out_dir, "output folder")->required();
   add_model_options(*plan, plan_args);
   add_solver_options(*plan, plan_args);
-  add_distribution_options(*plan, plan_args);
-  plan->add_option("--config", config, "JSON file of options (keys are the long option names)");
+  add_distribution_options(*plan, plan_args, true);
+  plan->add_option("--config", config,
+                   "JSON file of options: keys are the long option names or report.json parameters keys (a report's "
+                   "parameters repeat its run)");
 
   PlanArguments eval_args;
   CLI::App* eval = app.add_subcommand("evaluate", "simulate a given gun set on a workpiece");
@@ -127,7 +129,9 @@ int run(int argc, char** argv) {
   eval->add_option("--guns", guns_csv, "gun table (guns.csv format)")->required();
   eval->add_option("-o,--output", out_dir, "output folder")->required();
   add_model_options(*eval, eval_args);
-  eval->add_option("--config", config, "JSON file of options (keys are the long option names)");
+  eval->add_option("--config", config,
+                   "JSON file of options: keys are the long option names or report.json parameters keys (a report's "
+                   "parameters repeat its run)");
   LogArguments log_args;
   add_log_options(*plan, log_args);
   add_log_options(*eval, log_args);
@@ -233,7 +237,7 @@ int run(int argc, char** argv) {
   const ProgressFn report = [&](const ProgressEvent& e) { progress(e); };
   PlanResult result;
   // Workers take targets > 0 only and no mask tolerance yet: masks are a local run's.
-  if ((is_coord || args.workers > 0 || args.patches > 1) && (mesh.has_mask() || !args.plan.mask.mesh_path.empty()))
+  if ((is_coord || args.plan.distribution.distributed()) && (mesh.has_mask() || !args.plan.mask.mesh_path.empty()))
     throw usage_error(
         "masks (--mask or a PLY 'mask' property) are not supported in distributed runs yet: plan without "
         "--workers/--patches");
@@ -249,9 +253,6 @@ int run(int argc, char** argv) {
     if (!dds.validate(&why)) throw usage_error(why);
     auto transport = dist::make_dds_coordinator_transport(dds);
     dist::CoordinatorOptions co;
-    co.patches = std::max(1, args.patches);
-    co.overlap = args.overlap;
-    co.global_iterations = args.global_iterations;
     co.min_workers = coord_args.min_workers;
     co.worker_wait_s = coord_args.worker_wait_s;
     co.patch_timeout_s = coord_args.patch_timeout_s;
@@ -260,13 +261,8 @@ int run(int argc, char** argv) {
     co.transport_name = "fast-dds";
     if (!co.validate(&why)) throw usage_error(why);
     result = dist::Coordinator(*transport, co).run(std::move(mesh), args.plan, report);
-  } else if (is_plan && (args.workers > 0 || args.patches > 1)) {
-    const int workers = std::max(1, args.workers);
-    dist::CoordinatorOptions co;
-    co.patches = args.patches > 0 ? args.patches : workers;
-    co.overlap = args.overlap;
-    co.global_iterations = args.global_iterations;
-    result = dist::run_in_process(std::move(mesh), args.plan, workers, co, report);
+  } else if (is_plan && args.plan.distribution.distributed()) {
+    result = dist::run_in_process(std::move(mesh), args.plan, {}, report);
   } else if (is_plan) {
     result = sprayplan::plan(std::move(mesh), args.plan, report);
   } else {

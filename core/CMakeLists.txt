@@ -1,13 +1,14 @@
-# sprayplan::core — the pure computation library. Public dependency: Eigen only; Embree, EGL,
-# assimp and OpenMP stay private behind its headers.
+# sprayplan::core — the pure computation library. Public dependencies: Eigen, and nlohmann's JSON
+# for the options' one JSON form (options_json.h); Embree, EGL, assimp and OpenMP stay private
+# behind its headers.
 file(GLOB SPRAYPLAN_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(sprayplan_core ${SPRAYPLAN_CORE_SOURCES})
 add_library(sprayplan::core ALIAS sprayplan_core)
 target_include_directories(sprayplan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sprayplan_core
-  PUBLIC Eigen3::Eigen
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE sprayplan::warnings OpenMP::OpenMP_CXX assimp::assimp embree OpenGL::EGL OpenGL::OpenGL
-          nanoflann::nanoflann nlohmann_json::nlohmann_json ZLIB::ZLIB)
+          nanoflann::nanoflann ZLIB::ZLIB)
 target_include_directories(sprayplan_core SYSTEM PRIVATE ${LBFGSPP_INCLUDE_DIR} ${METIS_INCLUDE_DIR})
 target_link_libraries(sprayplan_core PRIVATE ${METIS_LIBRARY})
 # Eigen would parallelise its matrix products with OpenMP, with blocking that depends on the

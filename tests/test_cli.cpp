@@ -6,8 +6,10 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 
 #include "cli_runner.h"
+#include "sprayplan/options_json.h"
 
 namespace sprayplan {
 namespace {
@@ -71,6 +73,66 @@ TEST_F(Cli, ConfigFileKeysAreLongOptionsAndTheCommandLineWins) {
   EXPECT_NE(report.find("\"seed\": 9"), std::string::npos);  // the command line wins
   EXPECT_NE(report.find("\"cd\": 3"), std::string::npos);    // the file applies
   EXPECT_NE(report.find("\"gun_spacing_mm\": 9"), std::string::npos);
+}
+
+TEST_F(Cli, ARunRepeatsFromItsReportsParameters) {
+  // Options away from their defaults, then the parameters of report.json as --config alone:
+  // the same guns, to the bit, and the same parameters. Locally and cut into patches.
+  const std::string opts =
+      " -q --sample-spacing 8 --gun-spacing 9 --levels 1 --max-iterations 12 --wls-rounds 1 --wls-iterations 6"
+      " --seed 5 --cd 4 --ct 6 --no-crease-guns --keep-orientation --distance-min 31 --distance-max 66"
+      " --clearance 10 --neighbour-angle 35 --turk-iterations 20 --dense-factor 1.5 --tolerance 8"
+      " --extend-boundary 12 --flow-rate 60 --opening-angle 19 --solver gauss-newton --cg-iterations 9";
+  for (const std::string cut : {"", " --workers 2 --patches 2 --overlap 2 --global-iterations 5"}) {
+    const std::string first = dir_ + "/first", second = dir_ + "/second";
+    const test::CliRun a = run_cli("plan " + dir_ + "/plane.ply -o " + first + opts + cut, dir_);
+    ASSERT_EQ(a.status, 0) << a.err;
+    const auto parameters = nlohmann::ordered_json::parse(test::slurp(first + "/report.json"))["parameters"];
+    EXPECT_EQ(parameters["crease_guns"], false);
+    EXPECT_EQ(parameters["orient"], false);
+    EXPECT_EQ(parameters.contains("overlap"), !cut.empty());
+    write(dir_ + "/repeat.json", parameters.dump(2));
+    const test::CliRun b =
+        run_cli("plan " + dir_ + "/plane.ply -o " + second + " -q --config " + dir_ + "/repeat.json", dir_);
+    ASSERT_EQ(b.status, 0) << b.err;
+    EXPECT_EQ(nlohmann::ordered_json::parse(test::slurp(second + "/report.json"))["parameters"], parameters) << cut;
+    const std::string guns = test::slurp(first + "/guns.csv");
+    EXPECT_GT(guns.size(), 1000u);
+    EXPECT_EQ(test::slurp(second + "/guns.csv"), guns) << cut;
+  }
+}
+
+TEST_F(Cli, EveryParameterThatAnOptionSetsIsAnOptionOfPlan) {
+  const test::CliRun help = run_cli("plan --help", dir_);
+  ASSERT_EQ(help.status, 0) << help.err;
+  for (const OptionKey& k : option_keys()) {
+    if (k.flag.empty()) continue;
+    EXPECT_NE(help.out.find("--" + std::string(k.flag)), std::string::npos) << k.key << " -> --" << k.flag;
+  }
+}
+
+TEST_F(Cli, ConfigFlagsThatSetFalseSetFalse) {
+  // "no-crease-guns": true is --no-crease-guns: crease_guns false (CLI11 turns a flag's value).
+  write(dir_ + "/flags.json", R"({"no-crease-guns": true, "keep-orientation": true, "crease-directions": false})");
+  const test::CliRun r =
+      run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/o" + fast() + "--config " + dir_ + "/flags.json", dir_);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto p = nlohmann::ordered_json::parse(test::slurp(dir_ + "/o/report.json"))["parameters"];
+  EXPECT_EQ(p["crease_guns"], false);
+  EXPECT_EQ(p["orient"], false);
+  EXPECT_EQ(p["crease_directions"], false);
+  EXPECT_EQ(p["crease_strips"], true);
+  // report.json's spelling: a key no option of plan takes is refused, one that is only recorded
+  // is passed over.
+  write(dir_ + "/keys.json", R"({"gun_spacing_mm": 9, "profile_samples": 512, "file_units": "mm"})");
+  const test::CliRun k =
+      run_cli("plan " + dir_ + "/plane.ply -o " + dir_ + "/k" + fast() + "--config " + dir_ + "/keys.json", dir_);
+  EXPECT_EQ(k.status, 0) << k.err;
+  write(dir_ + "/workers.json", R"({"workers": 2})");
+  expect_failure(run_cli("evaluate " + dir_ + "/plane.ply --guns " + dir_ + "/o/guns.csv -o " + dir_ +
+                             "/e -q --config " + dir_ + "/workers.json",
+                         dir_),
+                 2, "workers");
 }
 
 TEST_F(Cli, BadWorkpiecesExitThree) {

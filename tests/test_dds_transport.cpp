@@ -45,6 +45,7 @@
 #include "dds_service.h"
 #include "dds_transport.h"
 #include "sprayplan/error.h"
+#include "sprayplan/options_json.h"
 #include "sprayplanPubSubTypes.h"
 
 extern char** environ;
@@ -95,31 +96,30 @@ JobDescription make_job(const std::string& id) {
   j.workpiece.faces.resize(2, 3);
   j.workpiece.faces << 0, 1, 2, 0, 2, 3;
   j.workpiece.vertex_target_mm = Eigen::VectorXd::Constant(4, 0.1);
+  PlanOptions o;
+  o.distance_min_mm = 30;
+  o.distance_max_mm = 70;
+  o.deposition.opening_angle_deg = 20;
+  o.deposition.flow_rate_mm3_per_s = 50;
+  o.cd = 4;
+  o.ct = 6;
+  o.neighbour_angle_deg = 33;
+  o.min_reach_pct = 25;
+  o.solver = SolverKind::kDescent;
+  o.max_iterations = 123;
+  o.relative_decrease = 1e-4;
+  o.wls_rounds = 3;
+  o.wls_max_iterations = 77;
+  o.coarse_max_iterations = 7;
+  o.wls_solver = SolverKind::kGaussNewton;
+  o.cg_max_iterations = 17;
+  o.cg_tolerance = 0.07;
+  o.visibility = "egl";
   SolveSettings& s = j.settings;
-  s.distance_min_mm = 30;
-  s.distance_max_mm = 70;
-  s.opening_angle_deg = 20;
-  s.flow_rate_mm3_per_s = 50;
+  s.options_json = options_to_json(o).dump();
   for (int i = 0; i < 300; ++i) s.profile_h_per_sr.push_back(1.0 + i * 0.01);
   for (int i = 0; i <= 90; ++i) s.efficiency_zeta.push_back(std::cos(i * std::numbers::pi / 180));
   s.efficiency_zeta.back() = 0;
-  s.cd = 4;
-  s.ct = 6;
-  s.neighbour_angle_deg = 33;
-  s.reach_min_fraction = 0.25;
-  s.solver = "descent";
-  s.max_iterations = 123;
-  s.relative_decrease = 1e-4;
-  s.wls_rounds = 3;
-  s.wls_max_iterations = 77;
-  s.correction_iterations = 11;
-  s.coarse_max_iterations = 7;
-  s.coarse_polish_iterations = 13;
-  s.wls_solver = "gauss-newton";
-  s.wls_relative_decrease = 3e-6;
-  s.cg_max_iterations = 17;
-  s.cg_tolerance = 0.07;
-  s.visibility = "egl";
   j.patches = 3;
   return j;
 }
@@ -208,29 +208,29 @@ void expect_same(const JobDescription& a, const JobDescription& b) {
   EXPECT_TRUE(a.workpiece.faces == b.workpiece.faces);
   EXPECT_TRUE(a.workpiece.vertex_target_mm == b.workpiece.vertex_target_mm);
   const SolveSettings &s = a.settings, &t = b.settings;
-  EXPECT_EQ(s.distance_min_mm, t.distance_min_mm);
-  EXPECT_EQ(s.distance_max_mm, t.distance_max_mm);
-  EXPECT_EQ(s.opening_angle_deg, t.opening_angle_deg);
-  EXPECT_EQ(s.flow_rate_mm3_per_s, t.flow_rate_mm3_per_s);
+  EXPECT_EQ(s.options_json, t.options_json);
   EXPECT_EQ(s.profile_h_per_sr, t.profile_h_per_sr);
   EXPECT_EQ(s.efficiency_zeta, t.efficiency_zeta);
-  EXPECT_EQ(s.cd, t.cd);
-  EXPECT_EQ(s.ct, t.ct);
-  EXPECT_EQ(s.neighbour_angle_deg, t.neighbour_angle_deg);
-  EXPECT_EQ(s.reach_min_fraction, t.reach_min_fraction);
-  EXPECT_EQ(s.solver, t.solver);
-  EXPECT_EQ(s.max_iterations, t.max_iterations);
-  EXPECT_EQ(s.relative_decrease, t.relative_decrease);
-  EXPECT_EQ(s.wls_rounds, t.wls_rounds);
-  EXPECT_EQ(s.wls_max_iterations, t.wls_max_iterations);
-  EXPECT_EQ(s.correction_iterations, t.correction_iterations);
-  EXPECT_EQ(s.coarse_max_iterations, t.coarse_max_iterations);
-  EXPECT_EQ(s.coarse_polish_iterations, t.coarse_polish_iterations);
-  EXPECT_EQ(s.wls_solver, t.wls_solver);
-  EXPECT_EQ(s.wls_relative_decrease, t.wls_relative_decrease);
-  EXPECT_EQ(s.cg_max_iterations, t.cg_max_iterations);
-  EXPECT_EQ(s.cg_tolerance, t.cg_tolerance);
-  EXPECT_EQ(s.visibility, t.visibility);
+  // What the worker solves with: every setting, through the same derivation as a local plan.
+  const HierarchyOptions h = solve_options(t).hierarchy();
+  EXPECT_EQ(h.distance_min_mm, 30);
+  EXPECT_EQ(h.distance_max_mm, 70);
+  EXPECT_EQ(h.objective.cd, 4);
+  EXPECT_EQ(h.objective.ct, 6);
+  EXPECT_EQ(h.objective.neighbour_max_angle_deg, 33);
+  EXPECT_EQ(h.reach_min_fraction, 0.25);
+  EXPECT_EQ(h.solver.kind, SolverKind::kDescent);
+  EXPECT_EQ(h.solver.max_iterations, 123);
+  EXPECT_EQ(h.solver.relative_decrease, 1e-4);
+  EXPECT_EQ(h.wls_rounds, 3);
+  EXPECT_EQ(h.wls_max_iterations, 77);
+  EXPECT_EQ(h.coarse_max_iterations, 7);
+  EXPECT_EQ(h.wls_solver, SolverKind::kGaussNewton);
+  EXPECT_EQ(h.wls_relative_decrease, 1e-4);  // Gauss–Newton's own
+  EXPECT_EQ(h.solver.cg_max_iterations, 17);
+  EXPECT_EQ(h.solver.cg_tolerance, 0.07);
+  EXPECT_EQ(solve_options(t).visibility, "egl");
+  EXPECT_EQ(solve_options(t).deposition.opening_angle_deg, 20);
   EXPECT_EQ(a.patches, b.patches);
 }
 

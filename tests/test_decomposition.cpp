@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "sprayplan/dist/decomposition.h"
+#include "sprayplan/options_json.h"
 #include "sprayplan/shapes.h"
 
 namespace sprayplan::dist {
@@ -135,7 +136,9 @@ TEST(Decomposition, AJobsIdentityCoversItsContent) {
   const std::uint64_t h = content_hash(job, {t});
   EXPECT_EQ(content_hash(job, {t}), h);  // deterministic
   JobDescription angle = job;
-  angle.settings.opening_angle_deg = 25;  // the red team's reused id with another opening angle
+  PlanOptions wider;
+  wider.deposition.opening_angle_deg = 25;  // the red team's reused id with another opening angle
+  angle.settings.options_json = options_to_json(wider).dump();
   EXPECT_NE(content_hash(angle, {t}), h);
   JobDescription moved = job;
   moved.workpiece.vertices(3, 2) += 1e-9;

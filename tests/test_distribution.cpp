@@ -108,6 +108,13 @@ class Meddler final : public CoordinatorTransport {
   bool corrupted_ = false;
 };
 
+/// The options cut into `patches` patches for `workers` in-process workers.
+PlanOptions cut(PlanOptions o, int patches, int workers = 0) {
+  o.distribution.patches = patches;
+  o.distribution.workers = workers;
+  return o;
+}
+
 TEST(Distribution, OnePatchIsTheLocalRun) {
   // With Gauss–Newton too: its settings, the coarse level's polish and the rounds' solver travel
   // to the worker, and the coordinator's coarse level is solved as the local run solves it.
@@ -118,9 +125,7 @@ TEST(Distribution, OnePatchIsTheLocalRun) {
     // must too, or the two keep different rounds where the judge set and the samples disagree.
     o.wls_judge_factor = 0;
     const PlanResult local = plan(small_plane(), o);
-    CoordinatorOptions co;
-    co.patches = 1;
-    const PlanResult dist = run_in_process(small_plane(), o, 1, co);
+    const DistributedResult dist = run_in_process(small_plane(), cut(o, 1, 1), {});
     EXPECT_EQ(dist.guns.distance_mm, local.guns.distance_mm) << solver_name(kind);  // bit for bit
     EXPECT_EQ(dist.guns.time_s, local.guns.time_s) << solver_name(kind);
     EXPECT_EQ(dist.samples.thickness_mm, local.samples.thickness_mm) << solver_name(kind);
@@ -137,9 +142,7 @@ TEST(Distribution, QualityDoesNotDependOnTheCut) {
   const PlanOptions o = small_options();
   const PlanResult one = plan(small_plane(), o);
   for (int p : {2, 4}) {
-    CoordinatorOptions co;
-    co.patches = p;
-    const PlanResult r = run_in_process(small_plane(), o, 2, co);
+    const DistributedResult r = run_in_process(small_plane(), cut(o, p, 2), {});
     const DistributionReport& d = r.distribution;
     ASSERT_EQ(d.patch.size(), static_cast<size_t>(p));
     for (const PatchReport& pr : d.patch) {
@@ -162,10 +165,9 @@ TEST(Distribution, QualityDoesNotDependOnTheCut) {
 }
 
 TEST(Distribution, AKilledWorkersPatchGoesToAnotherAndTheResultIsTheSame) {
-  const PlanOptions o = small_options();
+  const PlanOptions o = cut(small_options(), 2, 2);
   CoordinatorOptions co;
-  co.patches = 2;
-  const PlanResult reference = run_in_process(small_plane(), o, 2, co);
+  const DistributedResult reference = run_in_process(small_plane(), o, co);
 
   Cluster c;
   auto side = c.hub->coordinator();
@@ -183,7 +185,7 @@ TEST(Distribution, AKilledWorkersPatchGoesToAnotherAndTheResultIsTheSame) {
   c.add_worker("steady");
   co.min_workers = 2;
   co.transport_name = "in-process";
-  const PlanResult r = Coordinator(*side, co).run(small_plane(), o);
+  const DistributedResult r = Coordinator(*side, co).run(small_plane(), o);
   stop = true;
   assassin.join();
   EXPECT_GE(r.distribution.reassignments, 1);
@@ -194,17 +196,16 @@ TEST(Distribution, AKilledWorkersPatchGoesToAnotherAndTheResultIsTheSame) {
 }
 
 TEST(Distribution, DuplicateAndMismatchedResultsChangeNothing) {
-  const PlanOptions o = small_options();
+  const PlanOptions o = cut(small_options(), 3, 2);
   CoordinatorOptions co;
-  co.patches = 3;  // the doubled answer to an early patch arrives while others are still open
-  const PlanResult reference = run_in_process(small_plane(), o, 2, co);
+  const DistributedResult reference = run_in_process(small_plane(), o, co);
   Cluster c;
   Meddler meddler(c.hub->coordinator());
   meddler.corrupt_first = true;
   c.add_worker("a");
   c.add_worker("b");
   co.min_workers = 2;
-  const PlanResult r = Coordinator(meddler, co).run(small_plane(), o);
+  const DistributedResult r = Coordinator(meddler, co).run(small_plane(), o);
   EXPECT_GE(r.distribution.duplicate_results, 1);
   EXPECT_EQ(r.guns.distance_mm, reference.guns.distance_mm);
   EXPECT_EQ(r.guns.time_s, reference.guns.time_s);
@@ -213,25 +214,24 @@ TEST(Distribution, DuplicateAndMismatchedResultsChangeNothing) {
 }
 
 TEST(Distribution, AWorkerThatComesLateStillGetsWork) {
-  const PlanOptions o = small_options();
+  const PlanOptions o = cut(small_options(), 2, 2);
   Cluster c;
   auto side = c.hub->coordinator();
   CoordinatorOptions co;
-  co.patches = 2;
   co.min_workers = 1;
   co.worker_wait_s = 20;
   std::thread late([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(500));  // after the job and tasks went out
     c.add_worker("late");
   });
-  const PlanResult r = Coordinator(*side, co).run(small_plane(), o);
+  const DistributedResult r = Coordinator(*side, co).run(small_plane(), o);
   late.join();
   for (const PatchReport& p : r.distribution.patch) EXPECT_EQ(p.worker, "late");
 }
 
 TEST(Distribution, AWorkerLogsEachPatchItTakesAndSolves) {
   // `sprayplan worker --log-level info`: one journal line per patch taken and per patch solved.
-  const PlanOptions o = small_options();
+  const PlanOptions o = cut(small_options(), 2, 2);
   Cluster c;
   std::mutex m;
   std::vector<std::pair<bool, std::string>> lines;
@@ -241,9 +241,8 @@ TEST(Distribution, AWorkerLogsEachPatchItTakesAndSolves) {
   });
   auto side = c.hub->coordinator();
   CoordinatorOptions co;
-  co.patches = 2;
   co.job_id = "logged";
-  const PlanResult r = Coordinator(*side, co).run(small_plane(), o);
+  const DistributedResult r = Coordinator(*side, co).run(small_plane(), o);
   ASSERT_EQ(r.distribution.patch.size(), 2u);
   std::lock_guard<std::mutex> lock(m);
   ASSERT_EQ(lines.size(), 4u);
@@ -265,10 +264,9 @@ TEST(Distribution, NoWorkerIsAnEnvironmentError) {
   auto hub = InProcessHub::create();
   auto side = hub->coordinator();
   CoordinatorOptions co;
-  co.patches = 2;
   co.worker_wait_s = 0.5;
   try {
-    Coordinator(*side, co).run(small_plane(), small_options());
+    Coordinator(*side, co).run(small_plane(), cut(small_options(), 2));
     FAIL() << "no error";
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::kEnvironment);
@@ -279,20 +277,19 @@ TEST(Distribution, NoWorkerIsAnEnvironmentError) {
 // Red team: the same job id reused with other content (another opening angle) was served from
 // the workers' cache of the first job and gave a wrong cover with exit 0.
 TEST(Distribution, TheSameJobIdWithOtherContentIsAnotherJob) {
-  PlanOptions o = small_options();
+  PlanOptions o = cut(small_options(), 2, 2);
   PlanOptions wide = o;
   wide.deposition.opening_angle_deg = 25;
   CoordinatorOptions co;
-  co.patches = 2;
-  const PlanResult reference = run_in_process(small_plane(), wide, 2, co);
+  const DistributedResult reference = run_in_process(small_plane(), wide, co);
   Cluster c;  // the same workers serve both jobs
   c.add_worker("a");
   c.add_worker("b");
   co.job_id = "reused";
   co.min_workers = 2;
   auto side = c.hub->coordinator();
-  const PlanResult first = Coordinator(*side, co).run(small_plane(), o);
-  const PlanResult second = Coordinator(*side, co).run(small_plane(), wide);
+  const DistributedResult first = Coordinator(*side, co).run(small_plane(), o);
+  const DistributedResult second = Coordinator(*side, co).run(small_plane(), wide);
   EXPECT_EQ(first.distribution.job_id, "reused");
   EXPECT_EQ(second.distribution.job_id, "reused");
   EXPECT_NE(first.distribution.job_key, second.distribution.job_key);
@@ -306,13 +303,12 @@ TEST(Distribution, TheSameJobIdWithOtherContentIsAnotherJob) {
 }
 
 TEST(Distribution, FinishedPatchesAreReusedAndOnlyTheRestIsSolved) {
-  const PlanOptions o = small_options();
+  const PlanOptions o = cut(small_options(), 4, 2);
   CoordinatorOptions co;
-  co.patches = 4;
   co.job_id = "resume";
   std::map<int, PatchResult> done;
   co.on_patch_done = [&](const PatchResult& r) { done[r.patch_id] = r; };
-  const PlanResult full = run_in_process(small_plane(), o, 2, co);
+  const DistributedResult full = run_in_process(small_plane(), o, co);
   ASSERT_EQ(done.size(), 4u);
   co.on_patch_done = {};
   // As after a crash with patches 1 and 3 journaled.
@@ -320,7 +316,7 @@ TEST(Distribution, FinishedPatchesAreReusedAndOnlyTheRestIsSolved) {
   Cluster c;
   c.add_worker("a");
   Meddler counting(c.hub->coordinator());
-  const PlanResult resumed = Coordinator(counting, co).run(small_plane(), o);
+  const DistributedResult resumed = Coordinator(counting, co).run(small_plane(), o);
   EXPECT_EQ(resumed.distribution.patches_reused, 2);
   EXPECT_EQ(counting.assignments, 2);  // only patches 0 and 2 were solved again
   EXPECT_EQ(resumed.guns.distance_mm, full.guns.distance_mm);
@@ -328,17 +324,16 @@ TEST(Distribution, FinishedPatchesAreReusedAndOnlyTheRestIsSolved) {
   // A journaled result of other content (another opening angle) is not this job's: solved anew.
   PlanOptions wide = o;
   wide.deposition.opening_angle_deg = 25;
-  const PlanResult other = Coordinator(*c.hub->coordinator(), co).run(small_plane(), wide);
+  const DistributedResult other = Coordinator(*c.hub->coordinator(), co).run(small_plane(), wide);
   EXPECT_EQ(other.distribution.patches_reused, 0);
 }
 
 TEST(Distribution, CancelEndsTheJobAndWithdrawsItsData) {
-  const PlanOptions o = small_options();
+  const PlanOptions o = cut(small_options(), 3, 2);
   Cluster c;
   c.add_worker("a");
   auto side = c.hub->coordinator();
   CoordinatorOptions co;
-  co.patches = 3;
   co.job_id = "cancel-me";
   int results = 0;
   std::string wire_id;
@@ -355,7 +350,7 @@ TEST(Distribution, CancelEndsTheJobAndWithdrawsItsData) {
 // Red team: a participant that announces itself as an idle worker and never answers held its
 // patch forever under the default --patch-timeout 0.
 TEST(Distribution, AnIdleWorkerThatNeverAnswersIsPassedOver) {
-  const PlanOptions o = small_options();
+  const PlanOptions o = cut(small_options(), 2, 2);
   Cluster c;
   auto deaf = c.hub->worker("a-deaf");  // sorts first: it is offered the first patch
   WorkerStatus st;
@@ -363,11 +358,10 @@ TEST(Distribution, AnIdleWorkerThatNeverAnswersIsPassedOver) {
   deaf->publish_status(st);
   c.add_worker("b-real");
   CoordinatorOptions co;
-  co.patches = 2;
   co.min_workers = 2;
   co.ack_timeout_s = 0.5;
   co.worker_wait_s = 20;
-  const PlanResult r = Coordinator(*c.hub->coordinator(), co).run(small_plane(), o);
+  const DistributedResult r = Coordinator(*c.hub->coordinator(), co).run(small_plane(), o);
   for (const PatchReport& p : r.distribution.patch) EXPECT_EQ(p.worker, "b-real");
   EXPECT_GE(r.distribution.reassignments, 1);
 }

@@ -97,11 +97,12 @@ TEST_F(Service, TwoQueuedJobsAreBothDoneAndABadRequestFailsWhileTheServiceKeepsS
   Process& s = serve(d);
   worker(d, "w1");
   // A bad request first: it fails with one line, and the service goes on.
-  auto bad = submit(d, "bad", 5000, true);  // the service allows at most 4096 patches
+  // (submit checks the options as plan does; a job with no solver is the service's to refuse)
+  auto bad = submit(d, "bad", 2, true, {"--solver", "none"});
   EXPECT_EQ(bad->wait(60), 2) << log("submit-bad");
   const std::string bad_log = log("submit-bad");
   EXPECT_NE(bad_log.find("bad request"), std::string::npos) << bad_log;
-  EXPECT_NE(bad_log.find("patches"), std::string::npos) << bad_log;
+  EXPECT_NE(bad_log.find("needs a solver"), std::string::npos) << bad_log;
   EXPECT_EQ(std::count(bad_log.begin(), bad_log.end(), '\n'), 1) << bad_log;
   // Two jobs queued at once (no --wait), then followed.
   auto a = submit(d, "job-a", 2, false);

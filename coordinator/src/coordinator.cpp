@@ -15,6 +15,7 @@
 #include "sprayplan/dist/scheduler.h"
 #include "sprayplan/error.h"
 #include "sprayplan/objective.h"
+#include "sprayplan/options_json.h"
 #include "sprayplan/statistics.h"
 #include "sprayplan/stopwatch.h"
 
@@ -33,30 +34,9 @@ void inform(const ProgressFn& progress, const std::string& phase, int done, int 
 
 SolveSettings settings_of(const PlanOptions& o, const DepositionModel& m) {
   SolveSettings s;
-  s.distance_min_mm = o.distance_min_mm;
-  s.distance_max_mm = o.distance_max_mm;
-  s.opening_angle_deg = m.opening_angle_deg();
-  s.flow_rate_mm3_per_s = m.flow_rate();
+  s.options_json = options_to_json(o).dump();
   s.profile_h_per_sr = m.profile_h_per_sr();
   s.efficiency_zeta = m.efficiency_zeta();
-  s.cd = o.cd;
-  s.ct = o.ct;
-  s.neighbour_angle_deg = o.neighbour_angle_deg;
-  const HierarchyOptions h = o.hierarchy();
-  s.reach_min_fraction = h.reach_min_fraction;
-  s.solver = std::string(solver_name(o.solver));
-  s.max_iterations = h.solver.max_iterations;
-  s.relative_decrease = h.solver.relative_decrease;
-  s.wls_rounds = h.wls_rounds;
-  s.wls_max_iterations = h.wls_max_iterations;
-  s.correction_iterations = h.correction_iterations;
-  s.coarse_max_iterations = h.coarse_max_iterations;
-  s.coarse_polish_iterations = h.coarse_polish_iterations;
-  s.wls_solver = std::string(solver_name(h.wls_solver));
-  s.wls_relative_decrease = h.wls_relative_decrease;
-  s.cg_max_iterations = h.solver.cg_max_iterations;
-  s.cg_tolerance = h.solver.cg_tolerance;
-  s.visibility = o.visibility;
   return s;
 }
 
@@ -64,18 +44,12 @@ SolveSettings settings_of(const PlanOptions& o, const DepositionModel& m) {
 
 bool CoordinatorOptions::validate(std::string* error) const {
   std::string why;
-  if (patches < 1 || patches > 4096)
-    why = "patches must lie in [1, 4096], got " + std::to_string(patches);
-  else if (min_workers < 1)
+  if (min_workers < 1)
     why = "min_workers must be >= 1, got " + std::to_string(min_workers);
   else if (!(worker_wait_s > 0))
     why = "worker_wait_s must be > 0";
   else if (!(patch_timeout_s >= 0))
     why = "patch_timeout_s must be >= 0";
-  else if (global_iterations < 0)
-    why = "global_iterations must be >= 0";
-  else if (overlap < 1 || overlap > 4)
-    why = "overlap must lie in [1, 4], got " + std::to_string(overlap);
   else if (!(ack_timeout_s > 0 && ack_timeout_s <= 3600))
     why = "ack_timeout_s must lie in (0, 3600] s";
   else if (job_id.size() > 200)
@@ -90,21 +64,20 @@ bool CoordinatorOptions::validate(std::string* error) const {
 Coordinator::Coordinator(CoordinatorTransport& transport, CoordinatorOptions options)
     : transport_(transport), options_(std::move(options)) {}
 
-PlanResult Coordinator::run(Mesh mesh, const PlanOptions& requested, const ProgressFn& progress) {
+DistributedResult Coordinator::run(Mesh mesh, const PlanOptions& requested, const ProgressFn& progress) {
   std::string why;
   if (!options_.validate(&why)) throw usage_error("invalid coordinator options: " + why);
+  if (!requested.distribution.validate(&why)) throw usage_error("invalid distribution options: " + why);
   if (requested.solver == SolverKind::kNone)
     throw usage_error("a distributed run needs a solver (gauss-newton, lbfgsb or descent), not none");
   const auto t_start = Clock::now();
   PlanSetup setup = prepare_plan(std::move(mesh), requested, progress);
   PlanResult& r = setup.result;
   const PlanOptions& o = r.options;  // as the plan resolved them (the solver of a masked plan)
-  DistributionReport& dr = r.distribution;
+  DistributionReport dr;
   dr.transport = options_.transport_name;
-  dr.patches = options_.patches;
-  dr.overlap = options_.overlap;
-  dr.global_iterations = options_.global_iterations;
-  dr.global_wls_rounds_limit = options_.global_wls_rounds;
+  const DistributionOptions& cut = o.distribution;
+  dr.patches = cut.patch_count();
   dr.job_id = options_.job_id.empty()
                   ? "job-" + std::to_string(std::chrono::system_clock::now().time_since_epoch().count()) + "-" +
                         std::to_string(getpid())
@@ -112,13 +85,13 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& requested, const Progr
   const GunLevel& finest = setup.levels.back();
   const Index m = r.samples.points.size(), n = finest.size();
   const int nlev = static_cast<int>(setup.levels.size());
-  const int np = options_.patches;
+  const int np = cut.patch_count();
   dr.setup_s = seconds_since(t_start);
 
   notice(progress, "decomposition");
   const auto t_dec = Clock::now();
   const SampleIndex index(r.samples.points.position, r.samples.points.normal);
-  Decomposition dec = decompose(setup, index, o, np, options_.overlap, progress);
+  Decomposition dec = decompose(setup, index, o, np, cut.overlap, progress);
   dr.partition_imbalance = dec.partition.imbalance;
   dr.partition_edge_cut = dec.partition.edge_cut;
   if (dec.coarse_solved) dr.coarse = dec.coarse;
@@ -296,7 +269,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& requested, const Progr
   global.level = nlev - 1;
   global.spacing_mm = finest.spacing_mm;
   global.guns = n;
-  if (np > 1 && options_.global_iterations > 0) {
+  if (np > 1 && cut.global_iterations > 0) {
     notice(progress, "global descent");
     const PairSet pairs = compute_visibility(index, finest.base, finest.direction, d, vis, *setup.backend,
                                              &global.visibility, finest.interval);
@@ -309,7 +282,7 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& requested, const Progr
     const HierarchyOptions gh = o.hierarchy();
     SolverOptions so = gh.solver;
     if (so.kind != gh.wls_solver) so.kind = gh.wls_solver, so.relative_decrease = gh.wls_relative_decrease;
-    so.max_iterations = options_.global_iterations;
+    so.max_iterations = cut.global_iterations;
     so.callback = [&](const IterationRecord& rec) {
       if (progress) progress({"global descent", nlev - 1, nlev, 0, rec.iteration, rec.terms.z, 0});
       return true;
@@ -320,12 +293,12 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& requested, const Progr
     dr.global = global.solve;
     // The patches' weights came from patch-local residuals; rounds on the whole workpiece
     // (as the local run ends) reweight the samples along the borders too.
-    if (options_.global_wls_rounds > 0) {
+    if (cut.global_wls_rounds > 0) {
       HierarchyOptions h = o.hierarchy();
-      h.wls_max_iterations = options_.global_iterations;
+      h.wls_max_iterations = cut.global_iterations;
       const WlsOutcome wls =
-          weighted_rounds(obj, d, t, r.samples.interior, obj.weights(), global.solve, options_.global_wls_rounds, h,
-                          bounds, [&](int round, const IterationRecord& rec) {
+          weighted_rounds(obj, d, t, r.samples.interior, obj.weights(), global.solve, cut.global_wls_rounds, h, bounds,
+                          [&](int round, const IterationRecord& rec) {
                             if (progress)
                               progress({"global wls", nlev - 1, nlev, round, rec.iteration, rec.terms.z, 0});
                             return true;
@@ -363,7 +336,11 @@ PlanResult Coordinator::run(Mesh mesh, const PlanOptions& requested, const Progr
   status.phase = "done";
   status.objective = global.solve.final.z;
   transport_.publish_status(status);
-  return std::move(r);
+  DistributedResult out;
+  static_cast<PlanResult&>(out) = std::move(r);
+  out.distribution = std::move(dr);
+  add_to_outputs(out);
+  return out;
 }
 
 }  // namespace sprayplan::dist

@@ -311,18 +311,10 @@ std::uint64_t content_hash(const JobDescription& job, const std::vector<PatchTas
   h.mat(job.workpiece.vertices);
   h.mat(job.workpiece.faces);
   const SolveSettings& s = job.settings;
-  for (double v :
-       {s.distance_min_mm, s.distance_max_mm, s.opening_angle_deg, s.flow_rate_mm3_per_s, s.cd, s.ct,
-        s.neighbour_angle_deg, s.reach_min_fraction, s.relative_decrease, s.wls_relative_decrease, s.cg_tolerance})
-    h.value(v);
-  h.text(s.wls_solver);
+  h.text(s.options_json);
   h.vec(s.profile_h_per_sr);
   h.vec(s.efficiency_zeta);
-  h.text(s.solver);
-  h.text(s.visibility);
-  for (std::int32_t v : {s.max_iterations, s.wls_rounds, s.wls_max_iterations, s.correction_iterations,
-                         s.coarse_max_iterations, s.coarse_polish_iterations, s.cg_max_iterations, job.patches})
-    h.value(v);
+  h.value(job.patches);
   for (const PatchTask& t : tasks) {
     h.value(t.patch_id);
     h.vec(t.sample_ids);

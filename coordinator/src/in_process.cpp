@@ -9,9 +9,9 @@
 
 namespace sprayplan::dist {
 
-PlanResult run_in_process(Mesh mesh, const PlanOptions& options, int workers, CoordinatorOptions co,
-                          const ProgressFn& progress) {
-  if (workers < 1) throw usage_error("--workers must be >= 1, got " + std::to_string(workers));
+DistributedResult run_in_process(Mesh mesh, const PlanOptions& options, CoordinatorOptions co,
+                                 const ProgressFn& progress) {
+  const int workers = std::max(1, options.distribution.workers);
   auto hub = InProcessHub::create();
   auto coordinator_side = hub->coordinator();
   const int cores = omp_get_max_threads();
@@ -38,7 +38,7 @@ PlanResult run_in_process(Mesh mesh, const PlanOptions& options, int workers, Co
   co.transport_name = "in-process";
   co.worker_wait_s = 30;
   try {
-    PlanResult r = Coordinator(*coordinator_side, co).run(std::move(mesh), options, progress);
+    DistributedResult r = Coordinator(*coordinator_side, co).run(std::move(mesh), options, progress);
     stop_all();
     return r;
   } catch (...) {

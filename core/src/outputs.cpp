@@ -8,12 +8,14 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <stdexcept>
 
 #include "mesh_io_internal.h"
 #include "process_report.h"
 #include "sprayplan/atomic_file.h"
 #include "sprayplan/colour_scale.h"
 #include "sprayplan/error.h"
+#include "sprayplan/options_json.h"
 #include "sprayplan/report_html.h"
 #include "sprayplan/resident_memory.h"
 
@@ -23,29 +25,47 @@ namespace {
 
 using json = nlohmann::ordered_json;
 
-json stats_json(const ErrorStats& s) {
+}  // namespace
+
+nlohmann::ordered_json error_stats_json(const ErrorStats& s) {
   return {{"mean_abs_rel_error", s.mean_abs_rel_error},
           {"max_abs_rel_error", s.max_abs_rel_error},
           {"p95_abs_rel_error", s.p95_abs_rel_error},
           {"count", s.count}};
 }
 
+namespace {
+
+json stats_json(const ErrorStats& s) { return error_stats_json(s); }
+
 json terms_json(const Objective::Terms& t) { return {{"z", t.z}, {"ze", t.ze}, {"zd", t.zd}, {"zt", t.zt}}; }
 
-json summary_json(const SolverSummary& s) {
+}  // namespace
+
+nlohmann::ordered_json solver_summary_json(const SolverSummary& s) {
   return {{"solver", s.solver},           {"termination", std::string(termination_name(s.termination))},
           {"iterations", s.iterations},   {"evaluations", s.evaluations},
           {"products", s.products},       {"initial", terms_json(s.initial)},
           {"final", terms_json(s.final)}, {"seconds", s.seconds}};
 }
 
-void write_samples_csv(const std::string& path, const EvaluatedPoints& e, const DistributionReport& dist) {
+namespace {
+
+json summary_json(const SolverSummary& s) { return solver_summary_json(s); }
+
+void write_samples_csv(const std::string& path, const EvaluatedPoints& e,
+                       const std::vector<std::pair<std::string, std::vector<Index>>>& columns) {
   AtomicFile out(path);
   std::FILE* f = out.file();
-  const bool patches = !dist.sample_patch.empty();
   const bool masks = std::find(e.masked.begin(), e.masked.end(), 1) != e.masked.end();
+  std::string extra;
+  for (const auto& c : columns) {
+    if (c.second.size() != static_cast<size_t>(e.points.size()))
+      throw std::logic_error("samples.csv column " + c.first + " has the wrong length");
+    extra += "," + c.first;
+  }
   std::fprintf(f, "id,x,y,z,nx,ny,nz,target_mm,thickness_mm,rel_error,interior,boundary_distance_mm,reachable%s%s\n",
-               patches ? ",patch,seam_band" : "", masks ? ",masked" : "");
+               extra.c_str(), masks ? ",masked" : "");
   for (Index i = 0; i < e.points.size(); ++i) {
     const auto& p = e.points.position;
     const auto& n = e.points.normal;
@@ -54,56 +74,11 @@ void write_samples_csv(const std::string& path, const EvaluatedPoints& e, const 
                  n(i, 0), n(i, 1), n(i, 2), e.target_mm[i], e.thickness_mm[i], e.rel_error[i], e.interior[i]);
     if (std::isfinite(bd)) std::fprintf(f, "%.17g", bd);  // empty: farther than R (interior), not computed
     std::fprintf(f, ",%d", static_cast<size_t>(i) < e.reachable.size() ? e.reachable[i] : 1);
-    if (patches) std::fprintf(f, ",%d,%d", dist.sample_patch[i], dist.sample_seam_band[i]);
+    for (const auto& c : columns) std::fprintf(f, ",%d", c.second[static_cast<size_t>(i)]);
     if (masks) std::fprintf(f, ",%d", e.masked[static_cast<size_t>(i)]);
     std::fprintf(f, "\n");
   }
   out.commit();
-}
-
-json parameters_json(const PlanOptions& o) {
-  return {{"target_mm", o.target_mm},
-          {"sample_spacing_mm", o.sample_spacing_mm},
-          {"gun_spacing_mm", o.gun_spacing_mm},
-          {"levels", o.levels},
-          {"distance_min_mm", o.distance_min_mm},
-          {"distance_max_mm", o.distance_max_mm},
-          {"clearance_mm", o.clearance_mm},
-          {"max_tilt_deg", o.max_tilt_deg},
-          {"crease_angle_deg", o.crease_angle_deg},
-          {"crease_directions", o.crease_directions},
-          {"crease_guns", o.crease_guns},
-          {"crease_strips", o.crease_strips},
-          {"warn_above_pct", o.warn_above_pct},
-          {"min_reach_pct", o.min_reach_pct},
-          {"opening_angle_deg", o.deposition.opening_angle_deg},
-          {"flow_rate_mm3_per_s", o.deposition.flow_rate_mm3_per_s},
-          {"profile_samples", o.deposition.profile_samples},
-          {"profile_csv", o.deposition.profile_csv},
-          {"efficiency_csv", o.deposition.efficiency_csv},
-          {"cd", o.cd},
-          {"ct", o.ct},
-          {"neighbour_angle_deg", o.neighbour_angle_deg},
-          {"solver", std::string(solver_name(o.solver))},
-          {"max_iterations", o.max_iterations >= 0 ? o.max_iterations : default_max_iterations(o.solver)},
-          {"relative_decrease", o.relative_decrease >= 0 ? o.relative_decrease : default_relative_decrease(o.solver)},
-          {"wls_rounds", o.wls_rounds},
-          {"wls_judge_factor", o.wls_judge_factor},
-          {"wls_max_iterations", o.wls_max_iterations},
-          {"coarse_polish_iterations", o.hierarchy().coarse_polish_iterations},
-          {"wls_solver", std::string(solver_name(o.wls_solver_kind()))},
-          {"coarse_max_iterations", o.hierarchy().coarse_max_iterations},
-          {"cg_max_iterations", o.cg_max_iterations},
-          {"cg_tolerance", o.cg_tolerance},
-          {"visibility", o.visibility},
-          {"extend_boundary_mm", o.strip_width_mm()},
-          {"seed", o.seed},
-          {"turk_iterations", o.turk_iterations},
-          {"dense_factor", o.dense_factor},
-          {"flip", o.flip},
-          {"orient", o.orient},
-          {"unit_scale", o.unit_scale},
-          {"units", o.units}};
 }
 
 }  // namespace
@@ -247,9 +222,9 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
   if (ec) throw environment_error("cannot create output folder '" + dir + "': " + ec.message());
   CommitGroup outputs;  // the four files replace an earlier run's together, report.json last
   write_guns_csv(dir + "/guns.csv", r.guns, r.on_strip);
-  write_samples_csv(dir + "/samples.csv", r.samples, r.distribution);
+  write_samples_csv(dir + "/samples.csv", r.samples, r.additions.sample_columns);
 
-  if (r.dense.points.size() > 0) write_samples_csv(dir + "/dense.csv", r.dense, DistributionReport{});
+  if (r.dense.points.size() > 0) write_samples_csv(dir + "/dense.csv", r.dense, {});
 
   // coating.ply: the coating map (the workpiece with its long edges split, planner.h
   // CoatingMap), coloured by the fixed error classes of colour_scale.h, so that a viewer shows
@@ -490,69 +465,10 @@ void write_outputs(const std::string& dir, const PlanResult& r, const RunInfo& i
                    {"kept_wls_round", r.hierarchy.kept_round},
                    {"pair_evaluations", r.hierarchy.pair_evaluations},
                    {"jacobian_pair_passes", r.hierarchy.jacobian_pair_passes}};
-  rep["parameters"] = parameters_json(r.options);
-  add_process_parameters(rep["parameters"], r.options);
+  rep["parameters"] = options_to_json(r.options);
   rep["quality"] = quality_json(r);
   if (r.mesh.has_mask()) rep["masks"] = masks_json(r);
-  if (r.distribution.patches > 0) {
-    const DistributionReport& dr = r.distribution;
-    json patches = json::array();
-    for (const PatchReport& p : dr.patch)
-      patches.push_back({{"patch", p.patch_id},
-                         {"worker", p.worker},
-                         {"attempts", p.attempts},
-                         {"owned_samples", p.owned_samples},
-                         {"halo_samples", p.halo_samples},
-                         {"owned_guns", p.owned_guns},
-                         {"halo_guns", p.halo_guns},
-                         {"area_mm2", p.area_mm2},
-                         {"pairs", p.pairs},
-                         {"solve_s", p.solve_s},
-                         {"round_trip_s", p.round_trip_s},
-                         {"task_bytes", p.task_bytes},
-                         {"result_bytes", p.result_bytes},
-                         {"objective", p.objective},
-                         {"stats_owned", stats_json(p.owned)}});
-    rep["distribution"] = {{"transport", dr.transport},
-                           {"job_id", dr.job_id},
-                           {"job_key", dr.job_key},
-                           {"patches", dr.patches},
-                           {"patches_reused", dr.patches_reused},
-                           {"workers", dr.workers},
-                           {"partition",
-                            {{"method", "METIS k-way, area-weighted dual graph"},
-                             {"imbalance", dr.partition_imbalance},
-                             {"edge_cut", dr.partition_edge_cut}}},
-                           {"reassignments", dr.reassignments},
-                           {"duplicate_results", dr.duplicate_results},
-                           {"rejected_messages", dr.rejected_messages},
-                           {"timings_s",
-                            {{"setup", dr.setup_s},
-                             {"decomposition", dr.decomposition_s},
-                             {"patches", dr.patches_s},
-                             {"global_descent", dr.global_descent_s},
-                             {"waiting_for_workers", dr.worker_wait_s}}},
-                           {"job_bytes", dr.job_bytes},
-                           {"global_descent", summary_json(dr.global)},
-                           {"global_wls_rounds",
-                            [&] {
-                              json a = json::array();
-                              for (const WlsRound& w : dr.global_wls)
-                                a.push_back({{"round", w.round},
-                                             {"solve", summary_json(w.solve)},
-                                             {"interior_max_abs_rel_error", w.interior_max_abs_rel_error},
-                                             {"judged_on", w.judged_apart ? "judge set" : "samples"}});
-                              return a;
-                            }()},
-                           {"global_kept_round", dr.global_kept_round},
-                           {"seam_band", stats_json(dr.seam_band)},
-                           {"per_patch", patches}};
-    // With these a distributed run can be repeated from its report.
-    rep["parameters"]["patches"] = dr.patches;
-    rep["parameters"]["overlap"] = dr.overlap;
-    rep["parameters"]["global_iterations"] = dr.global_iterations;
-    rep["parameters"]["global_wls_rounds"] = dr.global_wls_rounds_limit;
-  }
+  for (const auto& [name, section] : r.additions.report_sections) rep[name] = section;
   {
     json classes = json::array();
     for (size_t k = 0; k < errors.colours.size(); ++k)

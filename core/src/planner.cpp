@@ -354,6 +354,23 @@ void PlanResult::add_timing(const std::string& phase, double seconds, bool at_it
   if (at_its_end) peak_resident_mib.emplace_back(phase, sprayplan::peak_resident_mib());
 }
 
+bool DistributionOptions::validate(std::string* error) const {
+  std::ostringstream why;
+  if (workers < 0 || workers > 1024)
+    why << "workers must lie in [0, 1024] (0: none), got " << workers;
+  else if (patches < 0 || patches > 4096)
+    why << "patches must lie in [0, 4096] (0: one per worker), got " << patches;
+  else if (overlap < 1 || overlap > 4)
+    why << "overlap must lie in [1, 4] hops, got " << overlap;
+  else if (global_iterations < 0)
+    why << "global_iterations must be >= 0, got " << global_iterations;
+  else if (global_wls_rounds < 0 || global_wls_rounds > 20)
+    why << "global_wls_rounds must lie in [0, 20], got " << global_wls_rounds;
+  if (why.str().empty()) return true;
+  if (error) *error = why.str();
+  return false;
+}
+
 bool PlanOptions::validate(std::string* error) const {
   std::ostringstream why;
   std::string inner;
@@ -429,6 +446,8 @@ bool PlanOptions::validate(std::string* error) const {
     why << "wls_judge_factor must be 0 (judge at the samples) or lie in [0.5, 4], got " << wls_judge_factor;
   } else if (units != "mm" && units != "cm" && units != "m" && units != "in") {
     why << "units must be mm, cm, m or in, got '" << units << "'";
+  } else if (!distribution.validate(&inner)) {
+    why << "distribution." << inner;
   }
   if (why.str().empty()) return true;
   if (error) *error = why.str();

@@ -84,19 +84,4 @@ json masks_json(const PlanResult& r) {
   return m;
 }
 
-void add_process_parameters(json& p, const PlanOptions& o) {
-  p["flow_rate_source"] = o.deposition.flow_source;
-  if (o.process.given()) {
-    p["feed_rate_ml_per_min"] = o.process.feed_rate_ml_per_min;
-    p["solids_volume_fraction"] = o.process.solids_volume_fraction;
-    p["transfer_efficiency_input"] = o.process.transfer_efficiency;
-  }
-  p["tolerance_pct"] = o.tolerance_pct;
-  p["density_g_per_cm3"] = o.density_g_per_cm3;
-  p["mask_tolerance_um"] = o.mask.tolerance_um;
-  p["mask_mesh"] = o.mask.mesh_path;
-  p["mask_mesh_distance_mm"] = o.mask.mesh_distance_mm;
-  p["keep_out"] = o.keep_out;
-}
-
 }  // namespace sprayplan

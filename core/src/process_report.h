@@ -14,7 +14,5 @@ nlohmann::ordered_json flow_rate_source_json(const PlanOptions& options, double 
 nlohmann::ordered_json quality_json(const PlanResult& result);
 /// "masks": the masked area's deposit at the samples and on the dense set, guns removed.
 nlohmann::ordered_json masks_json(const PlanResult& result);
-/// The parameters of this section's options, added to report.json "parameters".
-void add_process_parameters(nlohmann::ordered_json& parameters, const PlanOptions& options);
 
 }  // namespace sprayplan

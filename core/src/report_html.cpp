@@ -259,7 +259,7 @@ std::string swatch(const Rgb& c, const std::string& label) {
 std::vector<Index> map_face_patches(const PlanResult& r) {
   const Index nf = r.mesh.num_faces();
   std::vector<Index> patch(static_cast<size_t>(nf), -1);
-  const auto& sp = r.distribution.sample_patch;
+  const auto& sp = r.additions.sample_region;
   for (Index i = 0; i < r.samples.points.size() && static_cast<size_t>(i) < sp.size(); ++i) {
     const Index f = r.samples.points.face[static_cast<size_t>(i)];
     if (f >= 0 && f < nf && patch[static_cast<size_t>(f)] < 0)
@@ -374,9 +374,9 @@ std::vector<Picture> render_pictures(const PlanResult& r, const ReportHtmlOption
     add(renderer.render(c.rel_error, unreachable, c.masked, err, v), "error_" + v.name + ".png",
         "Relative error " + where, v);
   }
-  if (r.distribution.patches > 0 && !views.empty())
-    add(renderer.render_categories(map_face_patches(r), views[0]), "patches_front.png",
-        "Patches from the front (colours in turn: patch 0 first)", views[0]);
+  if (!r.additions.sample_region.empty() && !views.empty())
+    add(renderer.render_categories(map_face_patches(r), views[0]), r.additions.region_file, r.additions.region_caption,
+        views[0]);
   summary.pictures = true;
   return pics;
 }
@@ -521,33 +521,27 @@ ReportHtmlSummary write_report_html(const std::string& dir, const PlanResult& r,
   }
   for (const WlsRound& w : r.hierarchy.wls)
     if (w.round > 0) stages.push_back({"weighted round " + std::to_string(w.round), &w.solve.history});
-  const DistributionReport& dr = r.distribution;
-  if (dr.patches > 0) {
-    if (!dr.coarse.solve.history.empty()) stages.push_back({"coarse level (coordinator)", &dr.coarse.solve.history});
-    stages.push_back({"global descent", &dr.global.history});
-    for (const WlsRound& w : dr.global_wls)
-      if (w.round > 0) stages.push_back({"global weighted round " + std::to_string(w.round), &w.solve.history});
-  }
+  for (const auto& [label, z] : r.additions.convergence) stages.push_back({label, &z});
   h << convergence_svg(stages);
   if (!r.hierarchy.wls.empty()) h << "<p>Kept weighted round: " << r.hierarchy.kept_round << ".</p>";
 
-  if (dr.patches > 0) {
-    h << "<h2>Patches (" << dr.patches << " patches, " << dr.workers << " workers, " << esc(dr.transport) << ")</h2>";
-    h << "<p>Reassignments " << dr.reassignments << ", duplicate results " << dr.duplicate_results
-      << ", seam band mean / max error " << pct(dr.seam_band.mean_abs_rel_error) << " / "
-      << pct(dr.seam_band.max_abs_rel_error) << " %.</p><table>"
-      << row({"patch", "colour", "worker", "attempts", "owned samples", "halo samples", "owned guns", "area mm²",
-              "pairs", "solve s", "round trip s", "mean |e| %", "max |e| %"},
-             true);
-    const std::vector<Rgb>& cc = category_colours();
-    for (const PatchReport& p : dr.patch)
-      h << row(
-          {std::to_string(p.patch_id),
-           "<span class='sw' style='background:" + hex(cc[static_cast<size_t>(std::max(0, p.patch_id)) % cc.size()]) +
-               "'></span>",
-           esc(p.worker), std::to_string(p.attempts), std::to_string(p.owned_samples), std::to_string(p.halo_samples),
-           std::to_string(p.owned_guns), fmt("%.0f", p.area_mm2), std::to_string(p.pairs), fmt("%.2f", p.solve_s),
-           fmt("%.2f", p.round_trip_s), pct(p.owned.mean_abs_rel_error), pct(p.owned.max_abs_rel_error)});
+  const std::vector<Rgb>& cc = category_colours();
+  for (const OutputAdditions::Table& t : r.additions.tables) {
+    h << "<h2>" << esc(t.title) << "</h2>";
+    if (!t.note.empty()) h << "<p>" << esc(t.note) << "</p>";
+    h << "<table><tr>";
+    for (const std::string& c : t.columns) h << "<th>" << esc(c) << "</th>";
+    h << "</tr>";
+    for (size_t i = 0; i < t.rows.size(); ++i) {
+      h << "<tr>";
+      for (size_t k = 0; k < t.rows[i].size(); ++k) {
+        h << "<td>" << esc(t.rows[i][k]) << "</td>";
+        if (k == 0 && i < t.row_region.size())
+          h << "<td><span class='sw' style='background:"
+            << hex(cc[static_cast<size_t>(std::max(0, t.row_region[i])) % cc.size()]) << "'></span></td>";
+      }
+      h << "</tr>";
+    }
     h << "</table>";
   }
 

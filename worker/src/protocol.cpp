@@ -1,6 +1,10 @@
 #include "sprayplan/dist/protocol.h"
 
 #include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "sprayplan/error.h"
+#include "sprayplan/options_json.h"
 
 namespace sprayplan::dist {
 
@@ -24,11 +28,41 @@ bool ids_ok(const std::vector<Index>& ids, Index bound) {
 
 }  // namespace
 
+PlanOptions solve_options(const SolveSettings& s) {
+  // A job's options are a few kB; anything near this is not one.
+  constexpr std::size_t kMaxBytes = 1 << 20;
+  if (s.options_json.size() > kMaxBytes) throw input_error("the options are larger than 1 MiB");
+  // One object of scalars: anything nested deeper is refused while parsing, before a hostile
+  // message's nesting can exhaust the stack when the value is destroyed.
+  const nlohmann::ordered_json::parser_callback_t flat = [](int depth, nlohmann::json::parse_event_t event,
+                                                            nlohmann::ordered_json&) {
+    if (depth > 1 &&
+        (event == nlohmann::json::parse_event_t::object_start || event == nlohmann::json::parse_event_t::array_start))
+      throw input_error("the options nest objects or arrays");
+    return true;
+  };
+  nlohmann::ordered_json j;
+  try {
+    j = nlohmann::ordered_json::parse(s.options_json, flat);
+  } catch (const nlohmann::json::exception&) {
+    throw input_error("the options are not valid JSON");
+  }
+  PlanOptions o;
+  try {
+    options_from_json(j, o, "the options");
+  } catch (const Error& e) {
+    throw input_error(e.what());
+  }
+  std::string why;
+  if (!o.validate(&why)) throw input_error(why);
+  return o;
+}
+
 std::size_t payload_bytes(const JobDescription& m) {
   const SolveSettings& s = m.settings;
   return m.job_id.size() + 8 * static_cast<std::size_t>(m.workpiece.vertices.size()) +
-         4 * static_cast<std::size_t>(m.workpiece.faces.size()) +
-         8 * (s.profile_h_per_sr.size() + s.efficiency_zeta.size()) + 128;
+         4 * static_cast<std::size_t>(m.workpiece.faces.size()) + s.options_json.size() +
+         8 * (s.profile_h_per_sr.size() + s.efficiency_zeta.size()) + 16;
 }
 
 std::size_t payload_bytes(const PatchTask& m) {
@@ -60,35 +94,22 @@ bool validate(const JobDescription& m, std::string* why) {
   if (w.faces.minCoeff() < 0 || w.faces.maxCoeff() >= w.num_vertices())
     return fail(why, "job " + m.job_id + ": a face index is out of range");
   const SolveSettings& s = m.settings;
-  if (!(s.distance_min_mm > 0 && s.distance_max_mm >= s.distance_min_mm && std::isfinite(s.distance_max_mm)))
-    return fail(why, "job " + m.job_id + ": bad distance range");
-  if (!(s.opening_angle_deg > 0 && s.opening_angle_deg < 89) || !(s.flow_rate_mm3_per_s > 0) ||
-      !std::isfinite(s.flow_rate_mm3_per_s))
-    return fail(why, "job " + m.job_id + ": bad opening angle or flow rate");
+  std::string bad;
+  try {
+    const PlanOptions o = solve_options(s);
+    if (o.solver == SolverKind::kNone) bad = "no solver";
+    // What the worker builds: the model from the tables, the occlusion backend by name.
+    if (o.visibility != "embree" && o.visibility != "egl") bad = "unknown visibility '" + o.visibility + "'";
+  } catch (const Error& e) {
+    bad = e.what();
+  }
+  if (!bad.empty()) return fail(why, "job " + m.job_id + ": bad settings: " + bad);
   if (s.profile_h_per_sr.size() < 256 || s.efficiency_zeta.size() != 91)
     return fail(why, "job " + m.job_id + ": deposition tables of the wrong size");
   for (double v : s.profile_h_per_sr)
     if (!(v >= 0) || !std::isfinite(v)) return fail(why, "job " + m.job_id + ": bad profile value");
   for (double v : s.efficiency_zeta)
     if (!(v >= 0 && v <= 1)) return fail(why, "job " + m.job_id + ": bad efficiency value");
-  if (!(s.cd >= 0 && s.ct >= 0 && std::isfinite(s.cd) && std::isfinite(s.ct)))
-    return fail(why, "job " + m.job_id + ": bad cd/ct");
-  if (!(s.neighbour_angle_deg > 0 && s.neighbour_angle_deg <= 180))
-    return fail(why, "job " + m.job_id + ": bad neighbour angle");
-  if (!(s.reach_min_fraction >= 0 && s.reach_min_fraction < 1))
-    return fail(why, "job " + m.job_id + ": bad reach fraction");
-  if (s.solver != "lbfgsb" && s.solver != "descent" && s.solver != "gauss-newton")
-    return fail(why, "job " + m.job_id + ": unknown solver '" + s.solver + "'");
-  if (s.wls_solver != "lbfgsb" && s.wls_solver != "descent" && s.wls_solver != "gauss-newton")
-    return fail(why, "job " + m.job_id + ": unknown solver of the weighted rounds '" + s.wls_solver + "'");
-  if (s.coarse_max_iterations < 0 || s.coarse_polish_iterations < 0 || s.cg_max_iterations < 1 ||
-      !(s.cg_tolerance > 0 && s.cg_tolerance < 1) || !(s.wls_relative_decrease >= 0 && s.wls_relative_decrease < 1))
-    return fail(why, "job " + m.job_id + ": bad solver settings");
-  if (s.visibility != "embree" && s.visibility != "egl")
-    return fail(why, "job " + m.job_id + ": unknown visibility '" + s.visibility + "'");
-  if (s.max_iterations < 0 || s.wls_rounds < 0 || s.wls_max_iterations < 0 || s.correction_iterations < 0 ||
-      !(s.relative_decrease >= 0 && s.relative_decrease < 1))
-    return fail(why, "job " + m.job_id + ": bad iteration settings");
   if (m.patches < 1) return fail(why, "job " + m.job_id + ": no patches");
   return true;
 }

@@ -42,9 +42,11 @@ bool WorkerOptions::validate(std::string* error) const {
 JobContext make_job_context(std::shared_ptr<const JobDescription> job, int threads) {
   JobContext c;
   const SolveSettings& s = job->settings;
-  c.model = std::make_shared<const DepositionModel>(s.opening_angle_deg, s.flow_rate_mm3_per_s, s.profile_h_per_sr,
+  c.options = solve_options(s);
+  c.model = std::make_shared<const DepositionModel>(c.options.deposition.opening_angle_deg,
+                                                    c.options.deposition.flow_rate_mm3_per_s, s.profile_h_per_sr,
                                                     s.efficiency_zeta);
-  c.backend = make_occlusion_backend(s.visibility, job->workpiece, threads);
+  c.backend = make_occlusion_backend(c.options.visibility, job->workpiece, threads);
   c.job = std::move(job);
   return c;
 }
@@ -56,27 +58,10 @@ PatchResult solve_patch(const JobContext& ctx, const PatchTask& task, const std:
   r.patch_id = task.patch_id;
   r.worker_id = worker_id;
   try {
-    const SolveSettings& s = ctx.job->settings;
-    HierarchyOptions h;
-    h.distance_min_mm = s.distance_min_mm;
-    h.distance_max_mm = s.distance_max_mm;
-    h.objective.cd = s.cd;
-    h.objective.ct = s.ct;
-    h.objective.neighbour_max_angle_deg = s.neighbour_angle_deg;
-    h.reach_min_fraction = s.reach_min_fraction;
-    // validate_job has refused any other name, and "none" never travels (the coordinator solves nothing).
-    h.solver.kind = parse_solver(s.solver).value_or(SolverKind::kLbfgsb);
-    h.solver.max_iterations = s.max_iterations;
-    h.solver.relative_decrease = s.relative_decrease;
-    h.wls_rounds = s.wls_rounds;
-    h.wls_max_iterations = s.wls_max_iterations;
-    h.correction_iterations = s.correction_iterations;
-    h.coarse_max_iterations = s.coarse_max_iterations;
-    h.coarse_polish_iterations = s.coarse_polish_iterations;
-    h.wls_solver = parse_solver(s.wls_solver).value_or(SolverKind::kLbfgsb);
-    h.wls_relative_decrease = s.wls_relative_decrease;
-    h.solver.cg_max_iterations = s.cg_max_iterations;
-    h.solver.cg_tolerance = s.cg_tolerance;
+    // The same derivation as a local plan's: the worker solves with the options the coordinator
+    // resolved, not a copy of some of them.
+    const PlanOptions& o = ctx.options;
+    const HierarchyOptions h = o.hierarchy();
     std::vector<GunLevel> levels(task.levels.size());
     for (size_t l = 0; l < levels.size(); ++l) {
       levels[l].spacing_mm = task.levels[l].spacing_mm;
@@ -91,9 +76,9 @@ PatchResult solve_patch(const JobContext& ctx, const PatchTask& task, const std:
     for (Index i = task.owned_samples; i < static_cast<Index>(interior.size()); ++i) interior[i] = 0;
     const SampleIndex index(task.sample_position, task.sample_normal);
     VisibilityOptions vis;
-    vis.distance_min_mm = s.distance_min_mm;
-    vis.distance_max_mm = s.distance_max_mm;
-    vis.opening_angle_deg = s.opening_angle_deg;
+    vis.distance_min_mm = o.distance_min_mm;
+    vis.distance_max_mm = o.distance_max_mm;
+    vis.opening_angle_deg = o.deposition.opening_angle_deg;
     std::int64_t finest_pairs = 0;
     const VisibilityFn visibility = [&](const GunLevel& level, const Eigen::VectorXd& d, VisibilitySummary* summary) {
       const auto tv = Clock::now();

@@ -3,6 +3,7 @@
 // that anyone with the mesh, guns.csv and report.json can recompute every thickness: positions,
 // distances and times with 17 significant digits, and the deposition tables exactly as used.
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,12 @@ void write_guns_csv(const std::string& path, const GunState& guns, const std::ve
 void write_result_texts(const std::string& dir, const std::string& guns_csv, const std::string& report_json);
 
 /// Red for too thick, blue for too thin, white on target; |e| ≥ scale saturates.
+/// report.json's forms of error statistics ({mean_abs_rel_error, max_abs_rel_error,
+/// p95_abs_rel_error, count}) and of a solve's summary, for sections that callers add
+/// (PlanResult::additions).
+nlohmann::ordered_json error_stats_json(const ErrorStats& stats);
+nlohmann::ordered_json solver_summary_json(const SolverSummary& summary);
+
 VertexColors error_colors(const Eigen::VectorXd& rel_error, double scale);
 
 }  // namespace sprayplan

@@ -5,6 +5,7 @@
 
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,6 +26,28 @@
 #include "sprayplan/visibility.h"
 
 namespace sprayplan {
+
+/// How a job is cut into patches and put back together (docs/distribution.md): `plan --workers
+/// --patches`, `sprayplan coordinator` and the service. A local run has neither workers nor
+/// patches.
+struct DistributionOptions {
+  int workers = 0;  // `plan`: in-process workers (0: a local run unless patches > 1)
+  int patches = 0;  // 0: one per worker
+  /// Overlap in visibility hops: 1 = the guns that see the patch's samples and the samples its
+  /// guns see; each further hop adds the next ring. At 8 patches on the B-pillar three hops kept
+  /// the maximum error along the patch borders within 10 % of the single-patch run's, two hops
+  /// 27 % (docs/distribution.md).
+  int overlap = 3;
+  /// The final descent over all guns (P > 1), and per weighted round. With a three-hop overlap
+  /// the stitched cover is already within 3 % of where 100 iterations end (docs/distribution.md).
+  int global_iterations = 20;
+  int global_wls_rounds = 0;  // weighted rounds after it, while the interior maximum improves
+
+  /// Whether `plan` cuts the job at all.
+  bool distributed() const { return workers > 0 || patches > 1; }
+  int patch_count() const { return patches > 0 ? patches : workers > 0 ? workers : 1; }
+  bool validate(std::string* error) const;
+};
 
 struct PlanOptions {
   double target_mm = 1.0;          // used where the mesh has no per-vertex target_mm
@@ -121,6 +144,7 @@ struct PlanOptions {
   // Recorded in the report; applied when the mesh is loaded.
   double unit_scale = 1.0;   // file units -> mm, --units included (finalise multiplies them)
   std::string units = "mm";  // --units as given: mm, cm, m or in
+  DistributionOptions distribution;
 
   bool validate(std::string* error) const;
   /// R = ((d_min + d_max)/2)·tan γ (SPEC §5).
@@ -182,50 +206,30 @@ struct CoatingMap {
   std::vector<std::uint8_t> reachable, masked;
 };
 
-/// One patch of a distributed run, for report.json.
-struct PatchReport {
-  int patch_id = 0;
-  std::string worker;
-  int attempts = 0;
-  Index owned_samples = 0, halo_samples = 0, owned_guns = 0, halo_guns = 0;
-  double area_mm2 = 0;
-  std::int64_t pairs = 0;
-  double solve_s = 0;                            // on the worker
-  double round_trip_s = 0;                       // from assignment to result, on the coordinator
-  std::size_t task_bytes = 0, result_bytes = 0;  // payload
-  double objective = 0;                          // the patch's own final Z
-  ErrorStats owned;                              // final errors over the patch's own samples
-};
+/// What a caller that ran the job its own way adds to the outputs: the distributed coordinator's
+/// figures (coordinator/include/sprayplan/dist/distribution_report.h). Empty for a local run.
+struct OutputAdditions {
+  /// report.json sections, by name, after "parameters" and "quality".
+  std::vector<std::pair<std::string, nlohmann::ordered_json>> report_sections;
+  /// samples.csv columns, one value per sample, after the others.
+  std::vector<std::pair<std::string, std::vector<Index>>> sample_columns;
+  /// report.html's objective plot: more stages after the levels and rounds.
+  std::vector<std::pair<std::string, std::vector<double>>> convergence;
+  /// report.html: a table, its rows plain text (escaped when written).
+  struct Table {
+    std::string title, note;
+    std::vector<std::string> columns;
+    std::vector<std::vector<std::string>> rows;
+    /// When not empty: each row's region, shown as a swatch of its colour after the first cell.
+    std::vector<int> row_region;
+  };
+  std::vector<Table> tables;
+  /// report.html: a region id per sample (patches), drawn on the part in turn colours under this
+  /// caption; empty: no picture.
+  std::vector<Index> sample_region;
+  std::string region_caption, region_file;  // "patches_front.png"
 
-/// How a distributed run went (empty for a local run).
-struct DistributionReport {
-  std::string transport;  // "in-process" or "fast-dds"
-  std::string job_id;
-  std::string job_key;  // the id the job travelled under: job_id~content hash
-  int patches = 0;
-  int overlap = 0;  // hops
-  int global_iterations = 0;
-  int global_wls_rounds_limit = 0;
-  int patches_reused = 0;  // finished before this run (a journal's), not solved again
-  int workers = 0;         // that delivered results
-  double partition_imbalance = 1;
-  Index partition_edge_cut = 0;
-  int reassignments = 0;
-  int duplicate_results = 0;
-  std::int64_t rejected_messages = 0;
-  double setup_s = 0, decomposition_s = 0, patches_s = 0, global_descent_s = 0;
-  double worker_wait_s = 0;          // from publishing the tasks to the first assignment (discovery)
-  std::size_t job_bytes = 0;         // the workpiece and settings, once
-  LevelReport coarse;                // the coarsest level, solved globally by the coordinator
-  SolverSummary global;              // the reconciling descent over all guns
-  std::vector<WlsRound> global_wls;  // the weighted rounds after it (round 0 = the descent)
-  int global_kept_round = 0;
-  std::vector<PatchReport> patch;
-  std::vector<Index> sample_patch;             // owner patch of every sample
-  std::vector<std::uint8_t> sample_seam_band;  // 1 inside the seam band below
-  /// Samples within R of a patch boundary (and farther than R from the workpiece boundary):
-  /// where seams would show.
-  ErrorStats seam_band;
+  bool empty() const { return report_sections.empty() && sample_columns.empty() && sample_region.empty(); }
 };
 
 struct PlanResult {
@@ -261,7 +265,7 @@ struct PlanResult {
   /// Appends to timings_s and, where `at_its_end` (the phase has just ended), to peak_resident_mib.
   void add_timing(const std::string& phase, double seconds, bool at_its_end = true);
   std::vector<std::string> warnings;
-  DistributionReport distribution;
+  OutputAdditions additions;
 };
 
 double default_relative_decrease(SolverKind kind);

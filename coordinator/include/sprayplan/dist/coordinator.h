@@ -11,25 +11,18 @@
 #include <stdexcept>
 #include <string>
 
+#include "sprayplan/dist/distribution_report.h"
 #include "sprayplan/dist/transport.h"
 #include "sprayplan/planner.h"
 
 namespace sprayplan::dist {
 
+/// How the coordinator runs the job's patches; what the job is cut into is the plan options'
+/// `distribution` (planner.h).
 struct CoordinatorOptions {
-  int patches = 1;
   int min_workers = 1;         // wait for this many live workers before assigning
   double worker_wait_s = 60;   // then fail (exit 4) if they have not come
   double patch_timeout_s = 0;  // reassign a patch whose worker is alive but silent this long; 0: never
-  /// The final descent over all guns (P > 1), and per weighted round. With a three-hop overlap
-  /// the stitched cover is already within 3 % of where 100 iterations end (docs/distribution.md).
-  int global_iterations = 20;
-  int global_wls_rounds = 0;  // weighted rounds after it, while the interior maximum improves
-  /// Overlap in visibility hops: 1 = the guns that see the patch's samples and the samples its
-  /// guns see; each further hop adds the next ring. At 8 patches on the B-pillar three hops kept
-  /// the maximum error along the patch borders within 10 % of the single-patch run's, two hops
-  /// 27 % (docs/distribution.md).
-  int overlap = 3;
   /// A worker must show an assignment (busy on the patch, or its result) within this, else the
   /// patch goes to another worker and this one is passed over for the job (scheduler.h).
   double ack_timeout_s = 10;
@@ -55,7 +48,7 @@ class Coordinator {
   Coordinator(CoordinatorTransport& transport, CoordinatorOptions options);
   /// Runs the whole job; throws Error(kEnvironment) when no worker comes or a patch fails
   /// everywhere. The result's `distribution` holds the per-patch figures.
-  PlanResult run(Mesh mesh, const PlanOptions& options, const ProgressFn& progress = {});
+  DistributedResult run(Mesh mesh, const PlanOptions& options, const ProgressFn& progress = {});
 
  private:
   CoordinatorTransport& transport_;
@@ -65,8 +58,8 @@ class Coordinator {
 /// `sprayplan plan --workers N --patches P`: the same coordinator and workers, with worker
 /// threads in this process over the in-process transport. Each worker gets cores/N OpenMP
 /// threads (at least one); the coordinator's own phases use all of them.
-/// `coordinator` supplies patches, overlap and the global descent's iterations.
-PlanResult run_in_process(Mesh mesh, const PlanOptions& options, int workers, CoordinatorOptions coordinator,
-                          const ProgressFn& progress = {});
+/// options.distribution gives the workers (at least one), the patches and the overlap.
+DistributedResult run_in_process(Mesh mesh, const PlanOptions& options, CoordinatorOptions coordinator,
+                                 const ProgressFn& progress = {});
 
 }  // namespace sprayplan::dist

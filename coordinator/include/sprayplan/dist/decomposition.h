@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "sprayplan/dist/distribution_report.h"
 #include "sprayplan/dist/protocol.h"
 #include "sprayplan/partition.h"
 #include "sprayplan/planner.h"

@@ -12,34 +12,27 @@
 #include <vector>
 
 #include "sprayplan/mesh.h"
+#include "sprayplan/planner.h"
 
 namespace sprayplan::dist {
 
-// 2: per-gun distance intervals; 3: neighbour angle; 4: Gauss–Newton's settings and the rounds' solver
-inline constexpr std::uint32_t kProtocolVersion = 4;
+// 2: per-gun distance intervals; 3: neighbour angle; 4: Gauss–Newton's settings and the rounds'
+// solver; 5: the settings are the plan options' JSON form
+inline constexpr std::uint32_t kProtocolVersion = 5;
 
-/// How a worker solves a patch: everything of the plan options a patch needs, with the
-/// deposition tables themselves (a worker on another PC cannot read the coordinator's CSV files).
+/// How a worker solves a patch: the plan options in force, in their one JSON form
+/// (options_json.h, report.json's "parameters"), so that the worker solves with
+/// PlanOptions::hierarchy() of them as a local plan does; and the deposition tables themselves
+/// (a worker on another PC cannot read the coordinator's CSV files), for the opening angle and
+/// flow rate of those options.
 struct SolveSettings {
-  double distance_min_mm = 32.5, distance_max_mm = 65;
-  double opening_angle_deg = 18.33, flow_rate_mm3_per_s = 56;
+  std::string options_json;
   std::vector<double> profile_h_per_sr;  // H at evenly spaced θ over [0, γ]
   std::vector<double> efficiency_zeta;   // ζ at 0°, 1°, …, 90°
-  double cd = 5, ct = 5;
-  double neighbour_angle_deg = 180;  // smoothness neighbours face within this angle (180: any)
-  double reach_min_fraction = 0;     // of the nominal rate, for a sample to count (reach.h)
-  std::string solver = "lbfgsb";     // "lbfgsb", "descent" or "gauss-newton"
-  std::int32_t max_iterations = 200;
-  double relative_decrease = 1e-5;
-  std::int32_t wls_rounds = 5, wls_max_iterations = 50, correction_iterations = 20;
-  std::int32_t coarse_max_iterations = 5;     // the levels coarser than the finest
-  std::int32_t coarse_polish_iterations = 0;  // L-BFGS-B after Gauss–Newton there
-  std::string wls_solver = "lbfgsb";          // the weighted rounds' minimiser
-  double wls_relative_decrease = 1e-5;
-  std::int32_t cg_max_iterations = 20;  // gauss-newton
-  double cg_tolerance = 0.1;
-  std::string visibility = "embree";  // "embree" or "egl"
 };
+
+/// The plan options a job's settings carry, validated: Error(kInput) naming what is wrong.
+PlanOptions solve_options(const SolveSettings& settings);
 
 /// Published once per job, durable: a worker that starts late still gets it.
 struct JobDescription {

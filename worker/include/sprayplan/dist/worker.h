@@ -50,10 +50,12 @@ class Worker {
 /// What a worker keeps per job: the model and the occlusion backend, built once.
 struct JobContext {
   std::shared_ptr<const JobDescription> job;
+  PlanOptions options;  // the job's settings, parsed and validated once
   std::shared_ptr<const DepositionModel> model;
   std::shared_ptr<OcclusionBackend> backend;
 };
-/// Error(kEnvironment) when the backend cannot start here (e.g. EGL without a display).
+/// Error(kEnvironment) when the backend cannot start here (e.g. EGL without a display), Error(kInput)
+/// when the settings are invalid (validate(JobDescription) has refused those).
 /// `threads`: the worker's OpenMP threads (bounds the EGL contexts; 0: all cores).
 JobContext make_job_context(std::shared_ptr<const JobDescription> job, int threads = 0);
 
