@@ -150,6 +150,10 @@ void add_distribution_options(CLI::App& app, PlanArguments& a, bool workers) {
       ->capture_default_str();
   app.add_option("--global-iterations", d.global_iterations, "iterations of the final descent over all guns")
       ->capture_default_str();
+  app.add_option("--reconcile", d.reconcile,
+                 "what the final descent frees: all (every gun) or seam (the guns around the patch borders, the "
+                 "rest fixed)")
+      ->capture_default_str();
 }
 
 void finalise(PlanArguments& a) {

@@ -124,6 +124,27 @@ TEST(Decomposition, TasksOwnEverySampleAndGunOnceAndTheirHalosSeeThem) {
   for (int p = 0; p < 3; ++p) EXPECT_GT(wider.tasks[p].sample_ids.size(), dec.tasks[p].sample_ids.size());
 }
 
+TEST(Decomposition, TheSeamBandFreesTheGunsAroundSamplesOfTwoPatches) {
+  // Guns 0, 1 of patch 0 and 2, 3 of patch 1 along a strip of samples 0..4; only sample 2 is
+  // coated by both patches.
+  PairSet p;
+  p.offsets = {0, 2, 4, 6, 8};
+  p.samples = {0, 1, 1, 2, 2, 3, 3, 4};
+  const PairsBySample by = transpose(p, 5);
+  const std::vector<Index> owner{0, 0, 1, 1};
+  const SeamBand one = seam_band(p, by, owner, 1);
+  EXPECT_EQ(one.guns, (std::vector<Index>{1, 2}));
+  EXPECT_EQ(one.samples, (std::vector<Index>{1, 2, 3}));
+  EXPECT_EQ(one.pairs.offsets, (std::vector<std::int64_t>{0, 2, 4}));
+  EXPECT_EQ(one.pairs.samples, (std::vector<Index>{0, 1, 1, 2}));  // renumbered into the band
+  const SeamBand two = seam_band(p, by, owner, 2);
+  EXPECT_EQ(two.guns, (std::vector<Index>{0, 1, 2, 3}));
+  EXPECT_EQ(two.samples, (std::vector<Index>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(two.pairs.samples, p.samples);
+  // One patch: no seam.
+  EXPECT_TRUE(seam_band(p, by, {0, 0, 0, 0}, 2).guns.empty());
+}
+
 TEST(Decomposition, AJobsIdentityCoversItsContent) {
   JobDescription job;
   job.job_id = "j";

@@ -164,6 +164,28 @@ TEST(Distribution, QualityDoesNotDependOnTheCut) {
   }
 }
 
+TEST(Distribution, TheSeamReconciliationMovesOnlyTheGunsAroundTheBorders) {
+  PlanOptions o = cut(small_options(), 2, 2);
+  PlanOptions stitched_only = o;
+  stitched_only.distribution.global_iterations = 0;
+  o.distribution.reconcile = "seam";
+  const DistributedResult s = run_in_process(small_plane(), stitched_only, {});
+  const DistributedResult r = run_in_process(small_plane(), o, {});
+  const Index n = r.guns.size();
+  ASSERT_EQ(s.guns.size(), n);
+  EXPECT_GT(r.distribution.reconciled_guns, 0);
+  EXPECT_LT(r.distribution.reconciled_guns, n);
+  // (on a part this small, two rings of guns around the border reach every sample)
+  EXPECT_LE(r.distribution.reconciled_samples, r.samples.points.size());
+  Index moved = 0;
+  for (Index j = 0; j < n; ++j)
+    moved += r.guns.time_s[j] != s.guns.time_s[j] || r.guns.distance_mm[j] != s.guns.distance_mm[j];
+  EXPECT_GT(moved, 0);
+  EXPECT_LE(moved, r.distribution.reconciled_guns);  // the others keep their patch's values, to the bit
+  // The descent lowers the error where the patches meet.
+  EXPECT_LT(r.distribution.seam_band.mean_abs_rel_error, s.distribution.seam_band.mean_abs_rel_error);
+}
+
 TEST(Distribution, AKilledWorkersPatchGoesToAnotherAndTheResultIsTheSame) {
   const PlanOptions o = cut(small_options(), 2, 2);
   CoordinatorOptions co;

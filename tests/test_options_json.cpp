@@ -69,6 +69,7 @@ PlanOptions unusual() {
   o.distribution.overlap = 2;
   o.distribution.global_iterations = 7;
   o.distribution.global_wls_rounds = 1;
+  o.distribution.reconcile = "seam";
   return o;
 }
 

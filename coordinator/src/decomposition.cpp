@@ -243,8 +243,10 @@ Stitched stitch(const std::vector<PatchResult>& results, Index guns, Index sampl
   s.distance_mm = Eigen::VectorXd::Constant(guns, nan);
   s.time_s = Eigen::VectorXd::Constant(guns, nan);
   s.weight = Eigen::VectorXd::Constant(samples, nan);
+  s.gun_owner.assign(static_cast<size_t>(guns), -1);
   for (const PatchResult& pr : results) {
     for (size_t q = 0; q < pr.gun_ids.size(); ++q) {
+      s.gun_owner[static_cast<size_t>(pr.gun_ids[q])] = pr.patch_id;
       s.distance_mm[pr.gun_ids[q]] = pr.distance_mm[static_cast<Index>(q)];
       s.time_s[pr.gun_ids[q]] = pr.time_s[static_cast<Index>(q)];
     }
@@ -253,6 +255,52 @@ Stitched stitch(const std::vector<PatchResult>& results, Index guns, Index sampl
   for (Index j = 0; j < guns; ++j) s.guns_missing += std::isnan(s.time_s[j]);
   for (Index i = 0; i < samples; ++i) s.samples_missing += std::isnan(s.weight[i]);
   return s;
+}
+
+SeamBand seam_band(const PairSet& pairs, const PairsBySample& by_sample, const std::vector<Index>& gun_owner,
+                   int hops) {
+  const Index n = pairs.num_guns();
+  const Index m = static_cast<Index>(by_sample.offsets.size()) - 1;
+  std::vector<std::uint8_t> free_gun(static_cast<size_t>(n), 0), in_band(static_cast<size_t>(m), 0);
+  for (Index i = 0; i < m; ++i) {
+    const std::int64_t a = by_sample.offsets[i], b = by_sample.offsets[i + 1];
+    bool mixed = false;
+    for (std::int64_t k = a + 1; k < b && !mixed; ++k)
+      mixed = gun_owner[static_cast<size_t>(by_sample.gun[k])] != gun_owner[static_cast<size_t>(by_sample.gun[a])];
+    if (mixed)
+      for (std::int64_t k = a; k < b; ++k) free_gun[static_cast<size_t>(by_sample.gun[k])] = 1;
+  }
+  for (int hop = 1; hop < hops; ++hop) {
+    std::vector<std::uint8_t> seen(static_cast<size_t>(m), 0);
+    for (Index j = 0; j < n; ++j)
+      if (free_gun[static_cast<size_t>(j)])
+        for (std::int64_t k = pairs.offsets[j]; k < pairs.offsets[j + 1]; ++k)
+          seen[static_cast<size_t>(pairs.samples[k])] = 1;
+    for (Index i = 0; i < m; ++i)
+      if (seen[static_cast<size_t>(i)])
+        for (std::int64_t k = by_sample.offsets[i]; k < by_sample.offsets[i + 1]; ++k)
+          free_gun[static_cast<size_t>(by_sample.gun[k])] = 1;
+  }
+  SeamBand band;
+  for (Index j = 0; j < n; ++j) {
+    if (!free_gun[static_cast<size_t>(j)]) continue;
+    band.guns.push_back(j);
+    for (std::int64_t k = pairs.offsets[j]; k < pairs.offsets[j + 1]; ++k)
+      in_band[static_cast<size_t>(pairs.samples[k])] = 1;
+  }
+  std::vector<Index> local(static_cast<size_t>(m), -1);
+  for (Index i = 0; i < m; ++i)
+    if (in_band[static_cast<size_t>(i)]) {
+      local[static_cast<size_t>(i)] = static_cast<Index>(band.samples.size());
+      band.samples.push_back(i);
+    }
+  band.pairs.offsets.reserve(band.guns.size() + 1);
+  for (const Index j : band.guns) {
+    for (std::int64_t k = pairs.offsets[j]; k < pairs.offsets[j + 1]; ++k)
+      band.pairs.samples.push_back(local[static_cast<size_t>(pairs.samples[k])]);
+    band.pairs.offsets.push_back(static_cast<std::int64_t>(band.pairs.samples.size()));
+  }
+  return band;
 }
 
 namespace {

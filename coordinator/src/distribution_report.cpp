@@ -63,6 +63,7 @@ void add_to_outputs(DistributedResult& r) {
                     {"waiting_for_workers", dr.worker_wait_s}}},
                   {"job_bytes", dr.job_bytes},
                   {"global_descent", solver_summary_json(dr.global)},
+                  {"global_descent_scope", {{"free_guns", dr.reconciled_guns}, {"samples", dr.reconciled_samples}}},
                   {"global_wls_rounds",
                    [&] {
                      json a = json::array();

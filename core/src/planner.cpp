@@ -366,6 +366,8 @@ bool DistributionOptions::validate(std::string* error) const {
     why << "global_iterations must be >= 0, got " << global_iterations;
   else if (global_wls_rounds < 0 || global_wls_rounds > 20)
     why << "global_wls_rounds must lie in [0, 20], got " << global_wls_rounds;
+  else if (reconcile != "all" && reconcile != "seam")
+    why << "reconcile must be all or seam, got '" << reconcile << "'";
   if (why.str().empty()) return true;
   if (error) *error = why.str();
   return false;

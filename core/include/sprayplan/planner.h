@@ -42,6 +42,11 @@ struct DistributionOptions {
   /// the stitched cover is already within 3 % of where 100 iterations end (docs/distribution.md).
   int global_iterations = 20;
   int global_wls_rounds = 0;  // weighted rounds after it, while the interior maximum improves
+  /// What the final descent frees: "all" the guns, or the "seam" band's (two rings of guns around
+  /// the samples coated by two patches) with the rest fixed. On the B-pillar the seam band took
+  /// half the descent's time but left the dense mean 1.3 % higher at 4 patches: every gun's
+  /// further iterations also polish each patch's inside (docs/distribution.md).
+  std::string reconcile = "all";
 
   /// Whether `plan` cuts the job at all.
   bool distributed() const { return workers > 0 || patches > 1; }

@@ -50,9 +50,25 @@ Decomposition decompose(PlanSetup& setup, const SampleIndex& index, const PlanOp
 /// Every gun takes its owner patch's distance and time, every sample its owner's weight.
 struct Stitched {
   Eigen::VectorXd distance_mm, time_s, weight;
+  std::vector<Index> gun_owner;                 // the patch whose result gave each gun (-1: none)
   Index guns_missing = 0, samples_missing = 0;  // not covered by any result (NaN there)
 };
 Stitched stitch(const std::vector<PatchResult>& results, Index guns, Index samples);
+
+/// The final reconciliation's problem for `--reconcile seam` (issue 11, item 5): the seam guns
+/// are free — those that see a sample whose deposit comes from guns of two patches or more, and
+/// with `hops` > 1 each further ring (the guns that see what the free guns see); the samples they
+/// see make its objective; every other gun's deposit there stays as it is, a fixed background.
+/// One ring left the band's edge without its fixed neighbours' smoothness: on the B-pillar in 4
+/// patches the interior maximum rose from 2.44 % (every gun) to 3.75 %; two rings gave 2.39 %
+/// (docs/distribution.md).
+struct SeamBand {
+  std::vector<Index> guns;     // ascending gun ids
+  std::vector<Index> samples;  // ascending sample ids
+  PairSet pairs;               // the band's guns over the band's samples, numbered as above
+};
+/// `pairs`: every gun's samples; `by_sample`: its transpose; `gun_owner`: Stitched::gun_owner.
+SeamBand seam_band(const PairSet& pairs, const PairsBySample& by_sample, const std::vector<Index>& gun_owner, int hops);
 
 /// The identity of a job's content: a 64-bit hash of the workpiece, the settings, the patch
 /// count and every task. Two jobs under the same id with other content hash apart, so a worker's

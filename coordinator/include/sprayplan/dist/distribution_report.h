@@ -44,11 +44,12 @@ struct DistributionReport {
   int duplicate_results = 0;
   std::int64_t rejected_messages = 0;
   double setup_s = 0, decomposition_s = 0, patches_s = 0, global_descent_s = 0;
-  double worker_wait_s = 0;          // from publishing the tasks to the first assignment (discovery)
-  std::size_t job_bytes = 0;         // the workpiece and settings, once
-  LevelReport coarse;                // the coarsest level, solved globally by the coordinator
-  SolverSummary global;              // the reconciling descent over all guns
-  std::vector<WlsRound> global_wls;  // the weighted rounds after it (round 0 = the descent)
+  double worker_wait_s = 0;                           // from publishing the tasks to the first assignment (discovery)
+  std::size_t job_bytes = 0;                          // the workpiece and settings, once
+  LevelReport coarse;                                 // the coarsest level, solved globally by the coordinator
+  SolverSummary global;                               // the reconciling descent
+  Index reconciled_guns = 0, reconciled_samples = 0;  // its free guns and its samples (the seam band's)
+  std::vector<WlsRound> global_wls;                   // the weighted rounds after it (round 0 = the descent)
   int global_kept_round = 0;
   std::vector<PatchReport> patch;
   std::vector<Index> sample_patch;             // owner patch of every sample
