@@ -64,7 +64,7 @@ for name in ["in-process", "dds-1-worker", "dds-2-workers"]:
     overhead[name] = o
 print()
 d2 = json.load(open(f"{out}/dds-2-workers/report.json"))["distribution"]
-print(f"- 2 worker processes against 1: {t['dds-1-worker']/t['dds-2-workers']:.2f}x faster (goal >= 1.6)")
+print(f"- 2 worker processes against 1: {t['dds-1-worker']/t['dds-2-workers']:.2f}x faster (issue 5's goal >= 1.6)")
 print(f"- DDS with 2 workers against in-process with 2 threads: {t['dds-2-workers']/t['in-process']:.2f}x the time (goal <= 1.3)")
 # The DDS overhead: per patch, what the round trip adds to the worker's own time (the task
 # fetch and the result's way back), plus the job's transfer, against the whole run; discovery
@@ -73,4 +73,11 @@ dds_over = max(p["round_trip_s"] - p["solve_s"] for p in d2["per_patch"])
 print(f"- DDS overhead in the 2-worker run: {dds_over:.2f} s of {t['dds-2-workers']:.2f} s = "
       f"{100*dds_over/t['dds-2-workers']:.1f} % (goal < 10 %); discovery and waiting for workers {d2['timings_s']['waiting_for_workers']:.2f} s")
 print(f"- job message {d2['job_bytes']/1e6:.2f} MB")
+# The coordinator's own work: everything of the 2-worker run but the patches' phase (set-up,
+# decomposition and coarse level, global descent, final evaluation and outputs). Issue 11's goal
+# is at most 10 %.
+own = t["dds-2-workers"] - d2["timings_s"]["patches"]
+print(f"- the coordinator's own work in the 2-worker run: {own:.2f} s of {t['dds-2-workers']:.2f} s = "
+      f"{100*own/t['dds-2-workers']:.0f} % (goal <= 10 %); 2 worker processes against 1: "
+      f"{t['dds-1-worker']/t['dds-2-workers']:.2f}x (goal >= 1.85)")
 PY

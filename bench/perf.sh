@@ -3,10 +3,15 @@
 # alone and beside a competing busy process (OpenMP's default waiting and OMP_WAIT_POLICY=passive),
 # and the B-pillar's `plan` (the project's own, as deploy/demo.sh makes it): wall time, pair
 # evaluations and the phases of report.json, on 1 and 2 threads, alone and beside the busy
-# process; and the area family (bench/area_family.sh: time and memory per phase against area).
-# The machine's load is printed with every figure: on a shared machine they move.
+# process; the area family (bench/area_family.sh: time and memory per phase against area); the
+# hull (../shared/data/DTC-scaled.stl, when there) at HULL_SCALE its file size: time, memory, the
+# far pairs; and the workers (bench/bench_distribution.sh: 2 DDS worker processes against 1, the
+# coordinator's own share). The machine's load is printed with every figure: on a shared machine
+# they move.
 #
 #   bench/perf.sh [OUT_DIR]        AREAS="1 2 3 5" (the default): the area family's areas; AREAS="": none
+#                                  HULL_SCALE=150 (the default; the true size is 1000): ""  none
+#                                  WORKERS=1 (the default): the workers' section; WORKERS="": none
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./deploy/build.sh >/dev/null
@@ -94,4 +99,30 @@ if [[ -n "${AREAS-1 2 3 5}" ]]; then
   echo
   echo "## Area family (bench/area_family.sh: every phase's seconds per area against ×1, and its memory)"
   bench/area_family.sh "$out/area" "${AREAS-1 2 3 5}" | tail -n +2
+fi
+hull=../shared/data/DTC-scaled.stl
+if [[ -n "${HULL_SCALE-150}" && -f "$hull" ]]; then
+  echo
+  echo "## Hull (../shared/data/DTC-scaled.stl --unit-scale ${HULL_SCALE-150}; 1000 is its true size, 6.3 m)"
+  echo
+  wall=$(timed "$bin" plan "$hull" --unit-scale "${HULL_SCALE-150}" -o "$out/hull" -q)
+  /usr/bin/python3 - "$out/hull/report.json" "$wall" "$(load)" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+c, t, far = r["counts"], r["timings_s"], r.get("far_pairs", {})
+peak = r.get("peak_resident_mib", {})
+dense = r["stats"]["dense"]["interior"] if "dense" in r["stats"] else None
+print(f"- wall {float(sys.argv[2]):.1f} s, peak {peak.get('process', 0):.0f} MiB; {c['samples']} samples, {c['guns']} guns; {sys.argv[3]}")
+print("- phases: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items() if v >= 0.5))
+if far:
+    print(f"- far pairs (gun beyond 2 d_max from its point): {far}")
+if dense:
+    print(f"- dense interior mean / max: {100 * dense['mean_abs_rel_error']:.3f} / {100 * dense['max_abs_rel_error']:.2f} %")
+PY
+fi
+if [[ -n "${WORKERS-1}" ]]; then
+  echo
+  echo "## Workers (bench/bench_distribution.sh: the B-pillar in 2 patches, worker processes of one thread)"
+  echo
+  bench/bench_distribution.sh "$out/workers"
 fi
