@@ -115,7 +115,9 @@ dense = r["stats"]["dense"]["interior"] if "dense" in r["stats"] else None
 print(f"- wall {float(sys.argv[2]):.1f} s, peak {peak.get('process', 0):.0f} MiB; {c['samples']} samples, {c['guns']} guns; {sys.argv[3]}")
 print("- phases: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items() if v >= 0.5))
 if far:
-    print(f"- far pairs (gun beyond 2 d_max from its point): {far}")
+    fs = far["samples"]
+    print(f"- far pairs at the samples (gun beyond {far['beyond_mm']:.0f} mm = 2 d_max): {100 * fs['share_of_pairs']:.1f} % "
+          f"of the pairs, {100 * fs['share_of_deposit']:.3f} % of the deposit")
 if dense:
     print(f"- dense interior mean / max: {100 * dense['mean_abs_rel_error']:.3f} / {100 * dense['max_abs_rel_error']:.2f} %")
 PY
