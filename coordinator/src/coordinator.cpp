@@ -257,95 +257,24 @@ DistributedResult Coordinator::run(Mesh mesh, const PlanOptions& requested, cons
 
   const Stitched st = stitch(results, n, m);
   Eigen::VectorXd d = st.distance_mm, t = st.time_s;
-  const Eigen::VectorXd& w = st.weight;
-  // One descent over all guns and samples reconciles the patch borders; with one patch there
-  // is nothing to reconcile and the result is the local run's.
+  // One descent reconciles the patch borders; with one patch there is nothing to reconcile and
+  // the result is the local run's.
   const auto t_global = Clock::now();
-  const VisibilityOptions vis = visibility_options(o);
-  const HierarchyOptions gh = o.hierarchy();
-  LevelReport global;
-  global.level = nlev - 1;
-  global.spacing_mm = finest.spacing_mm;
-  global.guns = n;
+  Reconciliation rec;
   if (np > 1 && cut.global_iterations > 0) {
     notice(progress, "global descent");
-    const PairSet pairs = compute_visibility(index, finest.base, finest.direction, d, vis, *setup.backend,
-                                             &global.visibility, finest.interval);
-    // The descent's problem: every gun, or the seam band's with the others' deposit fixed.
-    std::vector<Index> free_guns, band_samples;
-    PairSet band_pairs;
-    Eigen::VectorXd background;
-    const bool seam = cut.reconcile == "seam";
-    if (seam) {
-      SeamBand band = seam_band(pairs, transpose(pairs, m), st.gun_owner, 2);
-      Eigen::VectorXd fixed_t = t;
-      for (const Index j : band.guns) fixed_t[j] = 0;
-      const Eigen::VectorXd fixed =
-          simulate_thickness(*r.model, r.samples.points.position, r.samples.points.normal,
-                             GunState{finest.base, finest.direction, d, fixed_t, finest.interval}, pairs);
-      background.resize(static_cast<Index>(band.samples.size()));
-      for (size_t k = 0; k < band.samples.size(); ++k) background[static_cast<Index>(k)] = fixed[band.samples[k]];
-      free_guns = std::move(band.guns);
-      band_samples = std::move(band.samples);
-      band_pairs = std::move(band.pairs);
-    } else {
-      free_guns.resize(static_cast<size_t>(n));
-      std::iota(free_guns.begin(), free_guns.end(), 0);
-      band_samples.resize(static_cast<size_t>(m));
-      std::iota(band_samples.begin(), band_samples.end(), 0);
-    }
-    const PairSet& free_pairs = seam ? band_pairs : pairs;
-    const auto rows = [](const auto& all, const std::vector<Index>& ids) {
-      std::decay_t<decltype(all)> part(static_cast<Index>(ids.size()), all.cols());
-      for (size_t k = 0; k < ids.size(); ++k) part.row(static_cast<Index>(k)) = all.row(ids[k]);
-      return part;
-    };
-    global.guns = static_cast<Index>(free_guns.size());
-    global.pairs = free_pairs.size();
-    dr.reconciled_guns = global.guns;
-    dr.reconciled_samples = static_cast<Index>(band_samples.size());
-    Objective obj(*r.model, rows(r.samples.points.position, band_samples), rows(r.samples.points.normal, band_samples),
-                  rows(r.samples.target_mm, band_samples), rows(finest.base, free_guns),
-                  rows(finest.direction, free_guns), free_pairs, gh.objective);
-    obj.set_weights(rows(w, band_samples) / w.mean());
-    if (background.size() > 0) obj.set_background(background);
-    // The reconciliation is a few iterations from a good start: the rounds' minimiser (L-BFGS-B
-    // after Gauss–Newton levels), whose iteration costs one evaluation.
-    SolverOptions so = gh.solver;
-    if (so.kind != gh.wls_solver) so.kind = gh.wls_solver, so.relative_decrease = gh.wls_relative_decrease;
-    so.max_iterations = cut.global_iterations;
-    so.callback = [&](const IterationRecord& rec) {
-      if (progress) progress({"global descent", nlev - 1, nlev, 0, rec.iteration, rec.terms.z, 0});
-      return true;
-    };
-    Eigen::VectorXd fd = rows(d, free_guns), ft = rows(t, free_guns);
-    Bounds bounds{o.distance_min_mm, o.distance_max_mm, {}, {}, {}};
-    if (finest.interval.size() == n)
-      bounds.d_lo = rows(finest.interval.lo_mm, free_guns), bounds.d_hi = rows(finest.interval.hi_mm, free_guns);
-    global.solve = minimise(obj, fd, ft, bounds, so);
-    dr.global = global.solve;
-    // The patches' weights came from patch-local residuals; rounds on the whole band (as the
-    // local run ends) reweight the samples along the borders too.
-    if (cut.global_wls_rounds > 0) {
-      HierarchyOptions h = gh;
-      h.wls_max_iterations = cut.global_iterations;
-      std::vector<std::uint8_t> interior(band_samples.size());
-      for (size_t k = 0; k < band_samples.size(); ++k) interior[k] = r.samples.interior[band_samples[k]];
-      const WlsOutcome wls =
-          weighted_rounds(obj, fd, ft, interior, obj.weights(), global.solve, cut.global_wls_rounds, h, bounds,
-                          [&](int round, const IterationRecord& rec) {
-                            if (progress)
-                              progress({"global wls", nlev - 1, nlev, round, rec.iteration, rec.terms.z, 0});
-                            return true;
-                          });
-      dr.global_wls = wls.rounds;
-      dr.global_kept_round = wls.kept_round;
-    }
-    for (size_t k = 0; k < free_guns.size(); ++k) {
-      d[free_guns[k]] = fd[static_cast<Index>(k)];
-      t[free_guns[k]] = ft[static_cast<Index>(k)];
-    }
+    rec = reconcile(setup, index, st, o, d, t, progress);
+  } else {
+    rec.level.level = nlev - 1;
+    rec.level.spacing_mm = finest.spacing_mm;
+    rec.level.guns = n;
   }
+  LevelReport& global = rec.level;
+  dr.global = global.solve;
+  dr.global_wls = rec.wls.rounds;
+  dr.global_kept_round = rec.wls.kept_round;
+  dr.reconciled_guns = rec.free_guns;
+  dr.reconciled_samples = rec.samples;
   global.seconds = seconds_since(t_global);
   dr.global_descent_s = global.seconds;
   r.hierarchy.levels.clear();

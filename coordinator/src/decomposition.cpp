@@ -6,8 +6,10 @@
 #include <cstring>
 #include <limits>
 
+#include "sprayplan/coating.h"
 #include "sprayplan/objective.h"
 #include "sprayplan/partition.h"
+#include "sprayplan/solver.h"
 
 namespace sprayplan::dist {
 
@@ -301,6 +303,100 @@ SeamBand seam_band(const PairSet& pairs, const PairsBySample& by_sample, const s
     band.pairs.offsets.push_back(static_cast<std::int64_t>(band.pairs.samples.size()));
   }
   return band;
+}
+
+Reconciliation reconcile(PlanSetup& setup, const SampleIndex& index, const Stitched& st, const PlanOptions& o,
+                         Eigen::VectorXd& d, Eigen::VectorXd& t, const ProgressFn& progress) {
+  const PlanResult& r = setup.result;
+  const GunLevel& finest = setup.levels.back();
+  const Index m = r.samples.points.size(), n = finest.size();
+  const int nlev = static_cast<int>(setup.levels.size());
+  const DistributionOptions& cut = o.distribution;
+  const Eigen::VectorXd& w = st.weight;
+  Reconciliation out;
+  const VisibilityOptions vis = visibility_options(o);
+  const HierarchyOptions gh = o.hierarchy();
+  LevelReport& global = out.level;
+  global.level = nlev - 1;
+  global.spacing_mm = finest.spacing_mm;
+  global.guns = n;
+  {
+    const PairSet pairs = compute_visibility(index, finest.base, finest.direction, d, vis, *setup.backend,
+                                             &global.visibility, finest.interval);
+    // The descent's problem: every gun, or the seam band's with the others' deposit fixed.
+    std::vector<Index> free_guns, band_samples;
+    PairSet band_pairs;
+    Eigen::VectorXd background;
+    const bool seam = cut.reconcile == "seam";
+    if (seam) {
+      SeamBand band = seam_band(pairs, transpose(pairs, m), st.gun_owner, 2);
+      Eigen::VectorXd fixed_t = t;
+      for (const Index j : band.guns) fixed_t[j] = 0;
+      const Eigen::VectorXd fixed =
+          simulate_thickness(*r.model, r.samples.points.position, r.samples.points.normal,
+                             GunState{finest.base, finest.direction, d, fixed_t, finest.interval}, pairs);
+      background.resize(static_cast<Index>(band.samples.size()));
+      for (size_t k = 0; k < band.samples.size(); ++k) background[static_cast<Index>(k)] = fixed[band.samples[k]];
+      free_guns = std::move(band.guns);
+      band_samples = std::move(band.samples);
+      band_pairs = std::move(band.pairs);
+    } else {
+      free_guns.resize(static_cast<size_t>(n));
+      std::iota(free_guns.begin(), free_guns.end(), 0);
+      band_samples.resize(static_cast<size_t>(m));
+      std::iota(band_samples.begin(), band_samples.end(), 0);
+    }
+    const PairSet& free_pairs = seam ? band_pairs : pairs;
+    const auto rows = [](const auto& all, const std::vector<Index>& ids) {
+      std::decay_t<decltype(all)> part(static_cast<Index>(ids.size()), all.cols());
+      for (size_t k = 0; k < ids.size(); ++k) part.row(static_cast<Index>(k)) = all.row(ids[k]);
+      return part;
+    };
+    global.guns = static_cast<Index>(free_guns.size());
+    global.pairs = free_pairs.size();
+    out.free_guns = global.guns;
+    out.samples = static_cast<Index>(band_samples.size());
+    Objective obj(*r.model, rows(r.samples.points.position, band_samples), rows(r.samples.points.normal, band_samples),
+                  rows(r.samples.target_mm, band_samples), rows(finest.base, free_guns),
+                  rows(finest.direction, free_guns), free_pairs, gh.objective);
+    obj.set_weights(rows(w, band_samples) / w.mean());
+    if (background.size() > 0) obj.set_background(background);
+    // The reconciliation is a few iterations from a good start: the rounds' minimiser (L-BFGS-B
+    // after Gauss–Newton levels), whose iteration costs one evaluation.
+    SolverOptions so = gh.solver;
+    if (so.kind != gh.wls_solver) so.kind = gh.wls_solver, so.relative_decrease = gh.wls_relative_decrease;
+    so.max_iterations = cut.global_iterations;
+    so.callback = [&](const IterationRecord& rec) {
+      if (progress) progress({"global descent", nlev - 1, nlev, 0, rec.iteration, rec.terms.z, 0});
+      return true;
+    };
+    Eigen::VectorXd fd = rows(d, free_guns), ft = rows(t, free_guns);
+    Bounds bounds{o.distance_min_mm, o.distance_max_mm, {}, {}, {}};
+    if (finest.interval.size() == n)
+      bounds.d_lo = rows(finest.interval.lo_mm, free_guns), bounds.d_hi = rows(finest.interval.hi_mm, free_guns);
+    global.solve = minimise(obj, fd, ft, bounds, so);
+    // The patches' weights came from patch-local residuals; rounds on the whole band (as the
+    // local run ends) reweight the samples along the borders too.
+    if (cut.global_wls_rounds > 0) {
+      HierarchyOptions h = gh;
+      h.wls_max_iterations = cut.global_iterations;
+      std::vector<std::uint8_t> interior(band_samples.size());
+      for (size_t k = 0; k < band_samples.size(); ++k) interior[k] = r.samples.interior[band_samples[k]];
+      const WlsOutcome wls =
+          weighted_rounds(obj, fd, ft, interior, obj.weights(), global.solve, cut.global_wls_rounds, h, bounds,
+                          [&](int round, const IterationRecord& rec) {
+                            if (progress)
+                              progress({"global wls", nlev - 1, nlev, round, rec.iteration, rec.terms.z, 0});
+                            return true;
+                          });
+      out.wls = wls;
+    }
+    for (size_t k = 0; k < free_guns.size(); ++k) {
+      d[free_guns[k]] = fd[static_cast<Index>(k)];
+      t[free_guns[k]] = ft[static_cast<Index>(k)];
+    }
+  }
+  return out;
 }
 
 namespace {

@@ -70,6 +70,19 @@ struct SeamBand {
 /// `pairs`: every gun's samples; `by_sample`: its transpose; `gun_owner`: Stitched::gun_owner.
 SeamBand seam_band(const PairSet& pairs, const PairsBySample& by_sample, const std::vector<Index>& gun_owner, int hops);
 
+/// What the final reconciliation did.
+struct Reconciliation {
+  LevelReport level;                 // its visibility, pairs and solve, as a level of report.json
+  WlsOutcome wls;                    // the weighted rounds after it (distribution.global_wls_rounds)
+  Index free_guns = 0, samples = 0;  // its variables and its objective's samples
+};
+/// The descent that reconciles the patch borders (pure: no transport): from the stitched cover
+/// `d`, `t` (written back), over every gun or the seam band's (o.distribution.reconcile), with
+/// the stitched weights, distribution.global_iterations iterations of the rounds' minimiser and
+/// then distribution.global_wls_rounds weighted rounds.
+Reconciliation reconcile(PlanSetup& setup, const SampleIndex& index, const Stitched& st, const PlanOptions& o,
+                         Eigen::VectorXd& d, Eigen::VectorXd& t, const ProgressFn& progress = {});
+
 /// The identity of a job's content: a 64-bit hash of the workpiece, the settings, the patch
 /// count and every task. Two jobs under the same id with other content hash apart, so a worker's
 /// cache (keyed by the wire id, which carries this hash) never serves one for the other.
