@@ -1,10 +1,13 @@
 #include "dds_transport.h"
 
+#include <fastcdr/Cdr.h>
+#include <fastcdr/FastBuffer.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <cstdlib>
 #include <deque>
 #include <fastdds/dds/core/status/StatusMask.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -17,6 +20,9 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/ContentFilteredTopic.hpp>
+#include <fastdds/dds/topic/IContentFilter.hpp>
+#include <fastdds/dds/topic/IContentFilterFactory.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fstream>
@@ -174,6 +180,62 @@ void set_limits(fdds::ResourceLimitsQosPolicy& r, int depth) {
   r.extra_samples = 1;
 }
 
+// A worker's filter on the task topic: one patch of one job, read from the head of the
+// serialized sample (PatchTask's keys come first: job_id, patch_id). DDS-SQL would do the same,
+// but Fast DDS 2.9 evaluates it through DynamicData on the writer's side: a 30 MB task took the
+// coordinator's write minutes.
+// Fast DDS's two interfaces have no virtual destructor; these are final and only ever deleted as
+// themselves.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wnon-virtual-dtor"
+class PatchFilter final : public fdds::IContentFilter {
+ public:
+  PatchFilter(std::string job_id, std::int32_t patch_id) : job_id_(std::move(job_id)), patch_id_(patch_id) {}
+  bool evaluate(const SerializedPayload& payload, const FilterSampleInfo&, const GUID_t&) const override {
+    try {
+      eprosima::fastcdr::FastBuffer buffer(reinterpret_cast<char*>(payload.data), payload.length);
+      eprosima::fastcdr::Cdr cdr(buffer, eprosima::fastcdr::Cdr::DEFAULT_ENDIAN, eprosima::fastcdr::Cdr::DDS_CDR);
+      cdr.read_encapsulation();
+      std::string job_id;
+      std::int32_t patch_id = -1;
+      cdr >> job_id >> patch_id;
+      return patch_id == patch_id_ && job_id == job_id_;
+    } catch (...) {
+      return false;  // not a task this worker can read: from_dds would refuse it anyway
+    }
+  }
+
+ private:
+  std::string job_id_;
+  std::int32_t patch_id_;
+};
+
+/// Makes PatchFilters from the parameters (job id, patch id); the expression is not read.
+struct PatchFilterFactory final : fdds::IContentFilterFactory {
+  static constexpr const char* kName = "SPRAYPLAN_PATCH";
+  ReturnCode_t create_content_filter(const char*, const char*, const fdds::TopicDataType*, const char*,
+                                     const ParameterSeq& parameters, fdds::IContentFilter*& filter) override {
+    if (parameters.length() != 2) return ReturnCode_t::RETCODE_BAD_PARAMETER;
+    char* end = nullptr;
+    const long patch = std::strtol(parameters[1], &end, 10);
+    if (*end != '\0') return ReturnCode_t::RETCODE_BAD_PARAMETER;
+    delete static_cast<PatchFilter*>(filter);
+    filter = new PatchFilter(parameters[0], static_cast<std::int32_t>(patch));
+    return ReturnCode_t::RETCODE_OK;
+  }
+  ReturnCode_t delete_content_filter(const char*, fdds::IContentFilter* filter) override {
+    delete static_cast<PatchFilter*>(filter);
+    return ReturnCode_t::RETCODE_OK;
+  }
+};
+
+#pragma GCC diagnostic pop
+
+PatchFilterFactory& patch_filter_factory() {
+  static PatchFilterFactory f;
+  return f;
+}
+
 fdds::DataWriterQos writer_qos(TopicId t, double lease_s) {
   fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
   q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
@@ -278,6 +340,32 @@ class Participant {
                                                          reader_qos(t, max_worker_lease_s_), listener, mask);
     if (!r) throw environment_error(std::string("dds: cannot create a reader on ") + spec(t).name);
     return r;
+  }
+
+  /// A reader of the task topic `t` that keeps only one patch's samples (PatchFilter: parameters
+  /// job id and patch id), through a content-filtered topic of its own named `name`. Delete it
+  /// with delete_filtered_reader.
+  fdds::DataReader* filtered_reader(TopicId t, const std::string& name, const std::string& filter,
+                                    const std::vector<std::string>& parameters, fdds::DataReaderListener* listener,
+                                    const fdds::StatusMask& mask) {
+    if (!participant_->lookup_content_filter_factory(PatchFilterFactory::kName))
+      participant_->register_content_filter_factory(PatchFilterFactory::kName, &patch_filter_factory());
+    fdds::ContentFilteredTopic* cft = participant_->create_contentfilteredtopic(
+        name, topics_[static_cast<int>(t)], filter, parameters, PatchFilterFactory::kName);
+    if (!cft) throw environment_error(std::string("dds: cannot create a filtered topic on ") + spec(t).name);
+    fdds::DataReader* r = subscriber_->create_datareader(cft, reader_qos(t, max_worker_lease_s_), listener, mask);
+    if (!r) {
+      participant_->delete_contentfilteredtopic(cft);
+      throw environment_error(std::string("dds: cannot create a filtered reader on ") + spec(t).name);
+    }
+    return r;
+  }
+  void delete_filtered_reader(fdds::DataReader* r) noexcept {
+    if (!participant_ || !r) return;
+    const auto* cft = dynamic_cast<const fdds::ContentFilteredTopic*>(r->get_topicdescription());
+    r->set_listener(nullptr);
+    subscriber_->delete_datareader(r);
+    if (cft) participant_->delete_contentfilteredtopic(cft);
   }
 
   void assert_liveliness() {
@@ -675,7 +763,6 @@ class DdsWorkerTransport final : public WorkerTransport {
           ++it;
         }
     };
-    task_l_.data = [this](fdds::DataReader* r) { on_tasks(r); };
     assignment_l_.data = [this](fdds::DataReader* r) { on_assignments(r); };
     job_status_l_.data = [this](fdds::DataReader* r) { on_job_status(r); };
     const fdds::StatusMask data = fdds::StatusMask::data_available();
@@ -683,7 +770,6 @@ class DdsWorkerTransport final : public WorkerTransport {
     fdds::StatusMask job_mask = data;
     job_mask << fdds::StatusMask::subscription_matched();
     job_r_ = dds_.reader(TopicId::kJob, &job_l_, job_mask);
-    task_r_ = dds_.reader(TopicId::kTask, &task_l_, data);
     assignment_r_ = dds_.reader(TopicId::kAssignment, &assignment_l_, data);
     job_status_r_ = dds_.reader(TopicId::kJobStatus, &job_status_l_, data);
     const auto period = std::chrono::duration<double>(o.lease_s / 4);
@@ -703,6 +789,11 @@ class DdsWorkerTransport final : public WorkerTransport {
     }
     asserter_cv_.notify_all();
     asserter_.join();
+    {
+      std::lock_guard<std::mutex> lock(fetch_mutex_);
+      for (auto& [key, f] : fetches_) dds_.delete_filtered_reader(f->reader);
+      fetches_.clear();
+    }
     // Leaving: dispose the status instance so the coordinator marks this worker gone at once
     // (a killed worker is noticed through liveliness instead).
     if (status_written_) {
@@ -740,10 +831,47 @@ class DdsWorkerTransport final : public WorkerTransport {
     return it == jobs_.end() ? nullptr : it->second;
   }
 
+  // A worker holds only the tasks it was given (issue 11, item 5: its memory follows its patch,
+  // not the job's): the first ask for one opens a reader of the task topic filtered to that
+  // patch, which gets it from the coordinator's durable history; once it is here the reader
+  // goes, and the task goes with the patch's result.
   std::shared_ptr<const PatchTask> task(const std::string& job_id, std::int32_t patch_id) override {
+    const PatchKey key{job_id, patch_id};
+    std::shared_ptr<const PatchTask> found;
+    bool ended = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ended = ended_locked(job_id);
+      auto it = tasks_.find(key);
+      if (it != tasks_.end())
+        found = it->second;
+      else if (!ended)
+        wanted_.insert(key);
+    }
+    std::lock_guard<std::mutex> lock(fetch_mutex_);
+    auto f = fetches_.find(key);
+    if (found || ended) {
+      // Not under mutex_: deleting the reader waits for its listener, which takes mutex_.
+      if (f != fetches_.end()) {
+        dds_.delete_filtered_reader(f->second->reader);
+        fetches_.erase(f);
+      }
+      return ended ? nullptr : found;
+    }
+    if (f == fetches_.end()) {
+      auto fetch = std::make_unique<Fetch>();
+      fetch->listener.data = [this](fdds::DataReader* r) { on_tasks(r); };
+      fetch->reader = dds_.filtered_reader(TopicId::kTask, "sprayplan/task#" + std::to_string(++fetch_count_),
+                                           "job_id = %0 AND patch_id = %1", {job_id, std::to_string(patch_id)},
+                                           &fetch->listener, fdds::StatusMask::data_available());
+      fetches_.emplace(key, std::move(fetch));
+    }
+    return nullptr;
+  }
+
+  std::size_t held_tasks() const override {
     std::lock_guard<std::mutex> lock(mutex_);
-    auto it = tasks_.find({job_id, patch_id});
-    return it == tasks_.end() ? nullptr : it->second;
+    return tasks_.size();
   }
 
   void publish_result(const PatchResult& r) override {
@@ -753,6 +881,11 @@ class DdsWorkerTransport final : public WorkerTransport {
       std::lock_guard<std::mutex> lock(mutex_);
       if (ended_locked(r.job_id)) return;  // nobody listens any more
       results_written_.insert({r.job_id, r.patch_id});
+      // Solved: a newer attempt at the patch fetches it again.
+      const PatchKey key{r.job_id, r.patch_id};
+      tasks_.erase(key);
+      wanted_.erase(key);
+      std::erase_if(task_keys_, [&](const auto& k) { return k.second == key; });
     }
     d::PatchResult s = to_dds(r);
     check_write(result_w_->write(&s), "sprayplan/result");
@@ -818,6 +951,7 @@ class DdsWorkerTransport final : public WorkerTransport {
   void forget_locked(const std::string& job_id) {
     jobs_.erase(job_id);
     std::erase_if(tasks_, [&](const auto& t) { return t.first.first == job_id; });
+    std::erase_if(wanted_, [&](const auto& k) { return k.first == job_id; });
     std::erase_if(task_keys_, [&](const auto& k) { return k.second.first == job_id; });
   }
 
@@ -880,6 +1014,7 @@ class DdsWorkerTransport final : public WorkerTransport {
       job_ids_[jh] = m->job_id;
       if (ended_.count(jh)) return;
       PatchKey key{m->job_id, m->patch_id};
+      if (!wanted_.count(key)) return;  // solved meanwhile
       task_keys_[info.instance_handle] = key;
       tasks_[key] = std::move(m);
     });
@@ -910,6 +1045,14 @@ class DdsWorkerTransport final : public WorkerTransport {
   std::condition_variable cv_;
   std::map<std::string, std::shared_ptr<const JobDescription>> jobs_;
   std::map<PatchKey, std::shared_ptr<const PatchTask>> tasks_;
+  std::set<PatchKey> wanted_;  // asked for by the worker, not yet solved
+  struct Fetch {
+    Listener listener;
+    fdds::DataReader* reader = nullptr;
+  };
+  std::mutex fetch_mutex_;  // fetches_: the worker thread's, and the destructor's
+  std::map<PatchKey, std::unique_ptr<Fetch>> fetches_;
+  int fetch_count_ = 0;
   std::deque<Assignment> assignments_;
   std::map<Handle, std::string> job_ids_;  // job instance handle -> job id, from jobs and tasks seen
   std::map<Handle, PatchKey> task_keys_;
@@ -927,10 +1070,10 @@ class DdsWorkerTransport final : public WorkerTransport {
   d::JobDescription job_sample_;
   d::PatchTask task_sample_;
   d::Assignment assignment_sample_;
-  Listener job_l_, task_l_, assignment_l_, job_status_l_;
+  Listener job_l_, assignment_l_, job_status_l_;
   Participant dds_;
   fdds::DataWriter *result_w_ = nullptr, *status_w_ = nullptr;
-  fdds::DataReader *job_r_ = nullptr, *task_r_ = nullptr, *assignment_r_ = nullptr, *job_status_r_ = nullptr;
+  fdds::DataReader *job_r_ = nullptr, *assignment_r_ = nullptr, *job_status_r_ = nullptr;
 };
 
 }  // namespace

@@ -700,6 +700,8 @@ TEST_F(DdsTransport, InvalidSamplesAreDroppedAndCounted) {
   RawDds raw(options(4).domain_id);
   fdds::DataWriter* results = raw.writer(raw.topic("sprayplan/result", new sprayplan::dds::PatchResultPubSubType()));
   fdds::DataWriter* tasks = raw.writer(raw.topic("sprayplan/task", new sprayplan::dds::PatchTaskPubSubType()));
+  // A worker reads only the tasks it asks for: asking opens its reader of patch 0.
+  EXPECT_EQ(worker->task("job-x", 0), nullptr);
   ASSERT_TRUE(eventually([&] { return matched(results) && matched(tasks); }, 5));
 
   sprayplan::dds::PatchResult r = to_dds(make_result("job-x", 0, "w4"));
@@ -722,6 +724,29 @@ TEST_F(DdsTransport, InvalidSamplesAreDroppedAndCounted) {
   const auto got = coord->wait_result(5s);
   ASSERT_TRUE(got.has_value());
   EXPECT_EQ(got->patch_id, 2);
+}
+
+TEST_F(DdsTransport, AWorkerHoldsOnlyTheTasksItAsksForUntilItsResult) {
+  // Issue 11, item 5: a worker's memory follows its own patches, not the job's.
+  auto coord = make_dds_coordinator_transport(options(17));
+  auto worker = make_dds_worker_transport(options(17), "only");
+  coord->publish_job(make_job("job-own"));
+  for (int p = 0; p < 4; ++p) coord->publish_task(make_task("job-own", p, 200));
+  coord->publish_task(make_task("job-other", 2, 50));  // the same patch of another job
+  ASSERT_TRUE(eventually([&] { return worker->task("job-own", 2) != nullptr; }, 10));
+  const auto t = worker->task("job-own", 2);
+  EXPECT_EQ(t->patch_id, 2);
+  EXPECT_EQ(t->sample_ids.size(), 200u);
+  std::this_thread::sleep_for(300ms);  // anything else would have arrived by now
+  EXPECT_EQ(worker->held_tasks(), 1u);
+  EXPECT_EQ(worker->task("job-own", 0), nullptr) << "a task never asked for is not held";
+  ASSERT_TRUE(eventually([&] { return worker->task("job-own", 0) != nullptr; }, 10));
+  EXPECT_EQ(worker->held_tasks(), 2u);
+  // Its result written, a task is let go; asked for again (a newer attempt), it comes back.
+  worker->publish_result(make_result("job-own", 2, "only"));
+  EXPECT_EQ(worker->held_tasks(), 1u);
+  ASSERT_TRUE(eventually([&] { return worker->task("job-own", 2) != nullptr; }, 10));
+  EXPECT_EQ(worker->task("job-own", 2)->sample_ids.size(), 200u);
 }
 
 TEST_F(DdsTransport, DestroyedWorkerIsSeenDead) {

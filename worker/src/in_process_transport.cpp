@@ -131,6 +131,7 @@ class InProcessWorker final : public WorkerTransport {
     if (!accept(*it->second, rejected_)) return nullptr;
     return it->second;
   }
+  std::size_t held_tasks() const override { return 0; }  // the hub's one copy, shared
   void publish_result(const PatchResult& r) override {
     std::lock_guard lock(hub_->mutex_);
     if (hub_->killed_.count(id_)) return;  // a killed worker's last words never arrive

@@ -53,6 +53,10 @@ class WorkerTransport {
   /// started); nullptr until then.
   virtual std::shared_ptr<const JobDescription> job(const std::string& job_id) = 0;
   virtual std::shared_ptr<const PatchTask> task(const std::string& job_id, std::int32_t patch_id) = 0;
+  /// The tasks this endpoint holds a copy of: over DDS only those asked for and not yet solved
+  /// (a worker's memory follows its own patches); the in-process hub shares one copy of each
+  /// between all its workers and the coordinator, so its endpoints hold none.
+  virtual std::size_t held_tasks() const = 0;
   virtual void publish_result(const PatchResult& r) = 0;
   /// True once the coordinator ended this job (a late assignment for it is stale).
   virtual bool job_ended(const std::string& job_id) = 0;
