@@ -849,6 +849,20 @@ class DdsWorkerTransport final : public WorkerTransport {
         wanted_.insert(key);
     }
     std::lock_guard<std::mutex> lock(fetch_mutex_);
+    // A fetch whose job has ended since (its task never came) goes too.
+    for (auto it = fetches_.begin(); it != fetches_.end();) {
+      bool gone = false;
+      if (it->first != key) {
+        std::lock_guard<std::mutex> state(mutex_);
+        gone = ended_locked(it->first.first);
+      }
+      if (gone) {
+        dds_.delete_filtered_reader(it->second->reader);
+        it = fetches_.erase(it);
+      } else {
+        ++it;
+      }
+    }
     auto f = fetches_.find(key);
     if (found || ended) {
       // Not under mutex_: deleting the reader waits for its listener, which takes mutex_.

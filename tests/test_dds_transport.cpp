@@ -115,6 +115,7 @@ JobDescription make_job(const std::string& id) {
   o.cg_max_iterations = 17;
   o.cg_tolerance = 0.07;
   o.visibility = "egl";
+  o.deposition.profile_csv = "/on/the/coordinator/profile.csv";  // a path no worker PC has
   SolveSettings& s = j.settings;
   s.options_json = options_to_json(o).dump();
   for (int i = 0; i < 300; ++i) s.profile_h_per_sr.push_back(1.0 + i * 0.01);
@@ -231,6 +232,7 @@ void expect_same(const JobDescription& a, const JobDescription& b) {
   EXPECT_EQ(h.solver.cg_tolerance, 0.07);
   EXPECT_EQ(solve_options(t).visibility, "egl");
   EXPECT_EQ(solve_options(t).deposition.opening_angle_deg, 20);
+  EXPECT_EQ(solve_options(t).deposition.profile_csv, "");  // the tables travel instead
   EXPECT_EQ(a.patches, b.patches);
 }
 

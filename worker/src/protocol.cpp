@@ -53,6 +53,12 @@ PlanOptions solve_options(const SolveSettings& s) {
   } catch (const Error& e) {
     throw input_error(e.what());
   }
+  // The files name the coordinator's machine: the tables travel with the job, and a worker on
+  // another PC has none of them (validate() would refuse a path it cannot read).
+  o.deposition.profile_csv.clear();
+  o.deposition.efficiency_csv.clear();
+  o.mask.mesh_path.clear();
+  o.keep_out.clear();
   std::string why;
   if (!o.validate(&why)) throw input_error(why);
   return o;

@@ -31,7 +31,8 @@ struct SolveSettings {
   std::vector<double> efficiency_zeta;   // ζ at 0°, 1°, …, 90°
 };
 
-/// The plan options a job's settings carry, validated: Error(kInput) naming what is wrong.
+/// The plan options a job's settings carry, validated, without the coordinator's file paths
+/// (the tables travel instead): Error(kInput) naming what is wrong.
 PlanOptions solve_options(const SolveSettings& settings);
 
 /// Published once per job, durable: a worker that starts late still gets it.
