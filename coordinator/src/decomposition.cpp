@@ -329,12 +329,13 @@ Reconciliation reconcile(PlanSetup& setup, const SampleIndex& index, const Stitc
     Eigen::VectorXd background;
     const bool seam = cut.reconcile == "seam";
     if (seam) {
-      SeamBand band = seam_band(pairs, transpose(pairs, m), st.gun_owner, 2);
+      const PairsBySample by_sample = transpose(pairs, m);
+      SeamBand band = seam_band(pairs, by_sample, st.gun_owner, 2);
       Eigen::VectorXd fixed_t = t;
       for (const Index j : band.guns) fixed_t[j] = 0;
       const Eigen::VectorXd fixed =
           simulate_thickness(*r.model, r.samples.points.position, r.samples.points.normal,
-                             GunState{finest.base, finest.direction, d, fixed_t, finest.interval}, pairs);
+                             GunState{finest.base, finest.direction, d, fixed_t, finest.interval}, by_sample);
       background.resize(static_cast<Index>(band.samples.size()));
       for (size_t k = 0; k < band.samples.size(); ++k) background[static_cast<Index>(k)] = fixed[band.samples[k]];
       free_guns = std::move(band.guns);
